@@ -1,0 +1,353 @@
+"""One parameter format for every runner: ROS 2 parameter YAML (``node: ros__parameters:``).
+
+The same file feeds ``simulate`` (in process) and the ROS nodes (``--params-file``).
+Parameters common to every node sit under ``/**``; node-specific ones under the node's
+name. ``SCHEMA`` is the single declaration of every parameter: type (from the default),
+unit, range and description. The ROS nodes declare exactly these, with descriptors.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from heli_sim.model import HeliModel
+from heli_sim.plant import PlantConfig
+from heli_sim.wind import WindConfig
+
+from .controllers import MODES, ControllerConfig
+from .errors import ConfigError
+from .observer import ObserverConfig
+from .reference import ReferenceConfig
+
+NODES = ("plant", "reference", "observer", "controller", "recorder")
+COMMON = "/**"
+ROS_BUILTIN = {"use_sim_time", "start_type_description_service"}
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    default: Any
+    unit: str
+    description: str
+    lo: float | None = None
+    hi: float | None = None
+    choices: tuple[str, ...] | None = None
+    length: int | None = None          # for list parameters
+
+    @property
+    def kind(self) -> str:
+        d = self.default
+        if isinstance(d, bool):
+            return "bool"
+        if isinstance(d, int):
+            return "int"
+        if isinstance(d, float):
+            return "float"
+        if isinstance(d, str):
+            return "str"
+        return "float_list"
+
+
+def _p(name, default, unit, description, lo=None, hi=None, choices=None):
+    length = len(default) if isinstance(default, (list, tuple)) else None
+    if length is not None:
+        default = [float(v) for v in default]
+    return Param(name, default, unit, description, lo, hi, choices, length)
+
+
+_M = HeliModel()
+INF = math.inf
+
+SCHEMA: dict[str, list[Param]] = {
+    COMMON: [
+        _p("seed", 0, "-", "run seed: fixes the model uncertainty Delta and the wind noise", 0, 2**31 - 1),
+        _p("duration", 30.0, "s", "simulated flight time", 0.01, 3600.0),
+        _p("control_period", 0.005, "s", "lockstep step: control, observer and state publishing period", 0.0005, 0.1),
+        _p("model.m", _M.m, "kg", "mass", 0.1, 1000.0),
+        _p("model.g", _M.g, "m/s^2", "gravity", 0.0, 20.0),
+        _p("model.inertia", [_M.Jxx, _M.Jyy, _M.Jzz, _M.Jxz], "kg m^2", "[Jxx, Jyy, Jzz, Jxz]", -100.0, 100.0),
+        _p("model.Z_w", _M.Z_w, "1/s", "heave damping", -100.0, 0.0),
+        _p("model.Z_col", _M.Z_col, "m/s^2/rad", "collective effectiveness (nonzero)", -1000.0, -1e-6),
+        _p("model.tau", _M.tau, "s", "rotor time constant in A", 0.0, 10.0),
+        _p("model.L_b_L_a", [_M.L_b, _M.L_a], "1/s^2", "[L_b, L_a]", -1e4, 1e4),
+        _p("model.M_b_M_a", [_M.M_b, _M.M_a], "1/s^2", "[M_b, M_a]", -1e4, 1e4),
+        _p("model.L_lon_L_lat", [_M.L_lon, _M.L_lat], "rad/s^2/rad", "[L_lon, L_lat]", -1e4, 1e4),
+        _p("model.M_lon_M_lat", [_M.M_lon, _M.M_lat], "rad/s^2/rad", "[M_lon, M_lat]", -1e4, 1e4),
+        _p("model.N_col_N_r_N_ped", [_M.N_col, _M.N_r, _M.N_ped], "mixed", "[N_col rad/s^2/rad, N_r 1/s, N_ped rad/s^2/rad]", -1e4, 1e4),
+        _p("model.B_wind", [v for row in _M.B_wind for v in row], "per m/s", "6x2 row-major, rows dF_xyz, dM_xyz; columns wind x_b, y_b", -100.0, 100.0),
+    ],
+    "plant": [
+        _p("integration_step", 0.001, "s", "fixed RK4 step; must divide the control period", 1e-5, 0.01),
+        _p("servo_lag", 0.1, "s", "servo/flapping time constant tau_f (0 = no lag)", 0.0, 1.0),
+        _p("uncertainty", 0.5, "-", "entries of Delta drawn from U(-a, a) (0 = none)", 0.0, 5.0),
+        _p("wind.enabled", True, "-", "gusty wind on/off"),
+        _p("wind.mean", [5.0, 5.0], "m/s", "constant wind d_c along body [x_b, y_b]", -100.0, 100.0),
+        _p("wind.tau_c", 3.2, "s", "Gauss-Markov time constant", 1e-3, 1e3),
+        _p("wind.rho", 0.5, "-", "noise gain", 0.0, 100.0),
+        _p("wind.sigma", 3.6576, "m/s", "std of the white noise q_w per component", 0.0, 100.0),
+        _p("wind.noise_period", 0.1, "s", "hold time of each noise sample; must be a multiple of integration_step", 1e-4, 10.0),
+        _p("guard_angle", 80.0, "deg", "|roll| or |pitch| beyond this ends the run as diverged", 1.0, 89.9),
+        _p("guard_position", 1000.0, "m", "|position| beyond this ends the run as diverged", 1.0, 1e6),
+        _p("command_timeout", 10.0, "s", "wall time to wait for a step's command before failing the run", 0.1, 3600.0),
+        _p("realtime", False, "-", "run against the wall clock instead of lockstep"),
+        _p("start_delay", 0.0, "s", "wall time to wait for subscribers before the first step (0 = until matched)", 0.0, 60.0),
+        _p("command_range", 10.0, "rad", "a command with |value| beyond this is rejected", 0.0, 1e3),
+    ],
+    "reference": [
+        _p("switch_time", 7.0, "s", "end of the climb, start of the figure-8", 0.0, 3600.0),
+        _p("climb_height", 7.0, "m", "final climb height h", -1e3, 1e3),
+        _p("climb_rate", 0.3, "1/s", "climb exponent c", 1e-3, 100.0),
+        _p("x_amplitude", 20.0, "m", "figure-8 x amplitude", -1e3, 1e3),
+        _p("y_amplitude", 10.0, "m", "figure-8 y amplitude", -1e3, 1e3),
+        _p("period", 23.0, "s", "figure-8 period", 0.1, 3600.0),
+        _p("smooth_switch", 0.0, "s", "C4 blend-in time of the figure-8 (0 = the paper's step)", 0.0, 100.0),
+    ],
+    "observer": [
+        _p("lambdas", [3.0, 2.0, 1.5, 1.1], "-", "HOSMDO coefficients lambda_0..lambda_3", 0.0, 100.0),
+        _p("L_force", [10.0, 10.0, 10.0], "m/s^5", "bound on |d^3 dF/dt^3| per earth axis", 1e-6, 1e6),
+        _p("L_moment", [10.0, 10.0, 20.0], "rad/s^5", "bound on |d^3 dM/dt^3| per body axis", 1e-6, 1e6),
+    ],
+    "controller": [
+        _p("mode", "ft_do", "-", "control law", choices=MODES),
+        _p("beta", [2.0, 5.0, 20.0, 50.0], "-", "FT position gains beta_1..beta_4", 1e-6, 1e6),
+        _p("beta_yaw", [20.0, 50.0], "-", "FT yaw gains", 1e-6, 1e6),
+        _p("k", [2.0, 5.0, 20.0, 50.0], "-", "BS position gains k_1..k_4", 1e-6, 1e6),
+        _p("k_yaw", [20.0, 50.0], "-", "BS yaw gains", 1e-6, 1e6),
+        _p("tau_exp", -2.0 / 31.0, "-", "FT power increment tau (r_{k+1} = r_k + tau)", -0.2499, 0.0),
+        _p("guard_angle", 80.0, "deg", "attitude limit of the input mapping (Assumption 2)", 1.0, 89.9),
+        _p("thrust_min", 1.0, "N", "T_m at or below this ends the run as diverged", 0.0, 1e4),
+        _p("command_limit", [10.0, 10.0, 10.0, 10.0], "rad", "clip of [col, lon, lat, ped]", 1e-6, 1e3),
+    ],
+    "recorder": [
+        _p("output_dir", "bags", "-", "folder the run folder is created in"),
+        _p("run_id", "", "-", "run folder name (empty = <mode>-seed<seed>-<utc time>)"),
+        _p("chunk_size", 262144, "bytes", "MCAP chunk size; each full chunk is flushed to disk", 1024, 64 * 2**20),
+    ],
+}
+
+SCHEMA_BY_NAME = {node: {p.name: p for p in params} for node, params in SCHEMA.items()}
+
+
+def node_params(node: str) -> list[Param]:
+    """Every parameter a node declares: the common ones, then its own."""
+    return SCHEMA[COMMON] + SCHEMA[node]
+
+
+def _flatten(d: dict, prefix: str = "") -> dict[str, Any]:
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def check_value(p: Param, value: Any, where: str) -> Any:
+    """Coerce and check one value; ConfigError naming ``where``.``p.name`` on failure."""
+    name = f"{where}.{p.name}" if where else p.name
+    kind = p.kind
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise ConfigError(f"parameter '{name}': expected true/false, got {value!r}")
+        return value
+    if kind == "str":
+        if not isinstance(value, str):
+            raise ConfigError(f"parameter '{name}': expected a string, got {value!r}")
+        if p.choices and value not in p.choices:
+            raise ConfigError(f"parameter '{name}': {value!r} is not one of {list(p.choices)}")
+        return value
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"parameter '{name}': expected an integer, got {value!r}")
+        vals = [value]
+    elif kind == "float":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"parameter '{name}': expected a number, got {value!r}")
+        value = float(value)
+        vals = [value]
+    else:
+        if not isinstance(value, (list, tuple)) or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
+            raise ConfigError(f"parameter '{name}': expected a list of {p.length} numbers, got {value!r}")
+        if len(value) != p.length:
+            raise ConfigError(f"parameter '{name}': expected {p.length} numbers, got {len(value)}")
+        value = [float(v) for v in value]
+        vals = value
+    for v in vals:
+        if not math.isfinite(v):
+            raise ConfigError(f"parameter '{name}': {v!r} is not finite")
+        if (p.lo is not None and v < p.lo) or (p.hi is not None and v > p.hi):
+            raise ConfigError(f"parameter '{name}': {v!r} outside [{p.lo}, {p.hi}] {p.unit}")
+    return value
+
+
+def read_param_file(path: str | Path) -> dict[str, dict[str, Any]]:
+    """Parse a ROS 2 parameter YAML into {section: {flat name: value}}; check structure."""
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"parameter file {path} does not exist") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"parameter file {path} is not valid YAML: {exc}") from None
+    if doc is None:
+        doc = {}
+    if not isinstance(doc, dict):
+        raise ConfigError(f"parameter file {path}: expected a mapping of node names")
+    sections: dict[str, dict[str, Any]] = {}
+    for node, body in doc.items():
+        key = str(node).lstrip("/") if str(node) != COMMON else COMMON
+        if key not in NODES and key != COMMON:
+            raise ConfigError(f"parameter file {path}: unknown node section '{node}' (known: {COMMON}, {', '.join(NODES)})")
+        if not isinstance(body, dict) or set(body) != {"ros__parameters"}:
+            raise ConfigError(f"parameter file {path}: section '{node}' must hold exactly 'ros__parameters'")
+        params = body["ros__parameters"] or {}
+        if not isinstance(params, dict):
+            raise ConfigError(f"parameter file {path}: '{node}.ros__parameters' must be a mapping")
+        sections[key] = _flatten(params)
+    return sections
+
+
+def resolve(sections: dict[str, dict[str, Any]], node: str, where: str = "") -> dict[str, Any]:
+    """Values for one node: schema defaults, then ``/**``, then the node's section; checked."""
+    known = {p.name: p for p in node_params(node)}
+    values = {name: p.default for name, p in known.items()}
+    for section in (COMMON, node):
+        for name, value in sections.get(section, {}).items():
+            if name in ROS_BUILTIN:
+                continue
+            if name not in known:
+                if section == COMMON and any(name in SCHEMA_BY_NAME[n] for n in NODES):
+                    continue   # a node-specific parameter given for all nodes
+                raise ConfigError(f"{where}unknown parameter '{section}.{name}' for node '{node}'")
+            values[name] = check_value(known[name], value, f"{where}{section}")
+    return values
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything one closed-loop run needs, built from the parameter file."""
+
+    seed: int = 0
+    duration: float = 30.0
+    control_period: float = 0.005
+    model: HeliModel = field(default_factory=HeliModel)
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
+    observer: ObserverConfig = field(default_factory=ObserverConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    source: str = "<defaults>"
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.duration / self.control_period))
+
+    def with_mode(self, mode: str) -> "RunConfig":
+        return replace(self, controller=replace(self.controller, mode=mode))
+
+    def with_seed(self, seed: int) -> "RunConfig":
+        return replace(self, seed=int(seed))
+
+
+def model_from(v: dict[str, Any]) -> HeliModel:
+    J = v["model.inertia"]
+    bw = v["model.B_wind"]
+    return HeliModel(
+        m=v["model.m"], g=v["model.g"], Jxx=J[0], Jyy=J[1], Jzz=J[2], Jxz=J[3],
+        Z_w=v["model.Z_w"], Z_col=v["model.Z_col"], tau=v["model.tau"],
+        L_b=v["model.L_b_L_a"][0], L_a=v["model.L_b_L_a"][1],
+        M_b=v["model.M_b_M_a"][0], M_a=v["model.M_b_M_a"][1],
+        L_lon=v["model.L_lon_L_lat"][0], L_lat=v["model.L_lon_L_lat"][1],
+        M_lon=v["model.M_lon_M_lat"][0], M_lat=v["model.M_lon_M_lat"][1],
+        N_col=v["model.N_col_N_r_N_ped"][0], N_r=v["model.N_col_N_r_N_ped"][1], N_ped=v["model.N_col_N_r_N_ped"][2],
+        B_wind=tuple((bw[2 * i], bw[2 * i + 1]) for i in range(6)),
+    )
+
+
+def _check_model(v: dict[str, Any], where: str) -> None:
+    J = v["model.inertia"]
+    import numpy as np
+    Jm = np.array([[J[0], 0, -J[3]], [0, J[1], 0], [-J[3], 0, J[2]]])
+    if np.any(np.linalg.eigvalsh(Jm) <= 0):
+        raise ConfigError(f"{where}parameter 'model.inertia': {J} is not positive definite")
+    a, b = v["model.L_lon_L_lat"]
+    c, d = v["model.M_lon_M_lat"]
+    if abs(a * d - b * c) < 1e-9 or abs(v["model.N_col_N_r_N_ped"][2]) < 1e-9:
+        raise ConfigError(f"{where}parameters 'model.L_lon_L_lat', 'model.M_lon_M_lat', 'model.N_col_N_r_N_ped': "
+                          "the cyclic/pedal input matrix B2 is singular")
+
+
+def common_check(v: dict[str, Any], where: str = "") -> None:
+    _check_model(v, where)
+    n = v["duration"] / v["control_period"]
+    if abs(n - round(n)) > 1e-6:
+        raise ConfigError(f"{where}parameter 'duration': {v['duration']} s is not a whole number of control periods "
+                          f"({v['control_period']} s)")
+
+
+def plant_config_from(v: dict[str, Any], where: str = "") -> PlantConfig:
+    h = v["integration_step"]
+    for name, period in (("control_period", v["control_period"]), ("wind.noise_period", v["wind.noise_period"])):
+        n = period / h
+        if abs(n - round(n)) > 1e-6:
+            raise ConfigError(f"{where}parameter '{name}': {period} s is not a multiple of integration_step = {h} s")
+    return PlantConfig(
+        model=model_from(v), integration_step=h, servo_lag=v["servo_lag"], uncertainty=v["uncertainty"],
+        wind=WindConfig(enabled=v["wind.enabled"], mean=tuple(v["wind.mean"]), tau_c=v["wind.tau_c"],
+                        rho=v["wind.rho"], sigma=v["wind.sigma"], noise_period=v["wind.noise_period"]),
+        guard_angle=math.radians(v["guard_angle"]), guard_position=v["guard_position"],
+    )
+
+
+def reference_config_from(v: dict[str, Any]) -> ReferenceConfig:
+    return ReferenceConfig(switch_time=v["switch_time"], climb_height=v["climb_height"], climb_rate=v["climb_rate"],
+                           x_amplitude=v["x_amplitude"], y_amplitude=v["y_amplitude"], period=v["period"],
+                           smooth_switch=v["smooth_switch"])
+
+
+def observer_config_from(v: dict[str, Any]) -> ObserverConfig:
+    return ObserverConfig(lambdas=tuple(v["lambdas"]), L_force=tuple(v["L_force"]), L_moment=tuple(v["L_moment"]))
+
+
+def controller_config_from(v: dict[str, Any]) -> ControllerConfig:
+    return ControllerConfig(mode=v["mode"], beta=tuple(v["beta"]), beta_yaw=tuple(v["beta_yaw"]), k=tuple(v["k"]),
+                            k_yaw=tuple(v["k_yaw"]), tau_exp=v["tau_exp"], guard_angle=math.radians(v["guard_angle"]),
+                            thrust_min=v["thrust_min"], command_limit=tuple(v["command_limit"]))
+
+
+def run_config_from_sections(sections: dict[str, dict[str, Any]], source: str = "<defaults>") -> RunConfig:
+    where = f"{source}: " if source != "<defaults>" else ""
+    vals = {node: resolve(sections, node, where) for node in NODES}
+    common = vals["plant"]
+    common_check(common, where)
+    return RunConfig(
+        seed=common["seed"], duration=common["duration"], control_period=common["control_period"],
+        model=model_from(common), plant=plant_config_from(vals["plant"], where),
+        reference=reference_config_from(vals["reference"]), observer=observer_config_from(vals["observer"]),
+        controller=controller_config_from(vals["controller"]), source=source,
+    )
+
+
+def load_run_config(path: str | Path | None = None) -> RunConfig:
+    """The run configuration of a parameter file (None: the packaged paper scenario)."""
+    if path is None:
+        path = default_config_path()
+    return run_config_from_sections(read_param_file(path), str(path))
+
+
+def default_config_path() -> Path:
+    """config/scenario.yaml: from the source tree, else the installed share directory."""
+    here = Path(__file__).resolve().parent.parent / "config" / "scenario.yaml"
+    if here.is_file():
+        return here
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory("heli_ft_control")) / "config" / "scenario.yaml"
+    except Exception:  # noqa: BLE001 - no ament index: plain venv
+        return here

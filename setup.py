@@ -1,0 +1,35 @@
+"""ament_python package heli_ft_control (with the heli_sim plant package beside it)."""
+import glob
+
+from setuptools import setup
+
+PACKAGE = "heli_ft_control"
+
+# name -> module:function. Every entry is also installed under lib/heli_ft_control/,
+# which is where `ros2 run heli_ft_control <name>` looks.
+CONSOLE_SCRIPTS = {
+    "simulate": "heli_ft_control.simulate:main",
+}
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=[
+        "heli_ft_control",
+        "heli_sim",
+    ],
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+        ("share/" + PACKAGE + "/config", sorted(glob.glob("config/*.yaml"))),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="heli_ft_control developers",
+    maintainer_email="heli-ft-control@example.org",
+    description="Finite-time helicopter trajectory tracking with a HOSMDO: a ROS 2 SIL testbed.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [f"{name} = {target}" for name, target in CONSOLE_SCRIPTS.items()],
+    },
+)

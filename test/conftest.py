@@ -1,0 +1,28 @@
+"""Shared fixtures: every test graph runs on its own ROS_DOMAIN_ID, discovery on loopback."""
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST", "tests keep DDS on loopback"
+
+
+@pytest.fixture
+def graph_env():
+    """Environment for one test graph: a leased free domain id, loopback discovery."""
+    from heli_ft_control.domain import graph_environment, lease_domain
+
+    with lease_domain() as lease:
+        yield graph_environment(lease.domain_id)
+
+
+@pytest.fixture(scope="session")
+def repo() -> Path:
+    return REPO

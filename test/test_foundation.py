@@ -1,0 +1,75 @@
+"""Foundation: heli_msgs over real DDS between processes, the `ros2 run` layout, .msg files."""
+from __future__ import annotations
+
+import importlib.metadata
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from msg_peer import TYPES, filled, to_plain
+
+PEER = str(Path(__file__).with_name("msg_peer.py"))
+
+
+def test_every_type_round_trips_between_processes(graph_env):
+    pub = subprocess.Popen([sys.executable, PEER, "pub"], env=graph_env,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        sub = subprocess.run([sys.executable, PEER, "sub"], env=graph_env, capture_output=True,
+                             text=True, timeout=60)
+    finally:
+        pub.terminate()
+        pub.wait(timeout=20)
+    assert sub.returncode == 0, sub.stderr
+    received = {}
+    for line in sub.stdout.splitlines():
+        item = json.loads(line)
+        received[item["type"]] = item["msg"]
+    assert sorted(received) == sorted(TYPES)
+    for t in TYPES:
+        assert received[t] == to_plain(filled(t)), t
+
+
+def _declared_console_scripts() -> list[str]:
+    dist = importlib.metadata.distribution("heli_ft_control")
+    return sorted(ep.name for ep in dist.entry_points if ep.group == "console_scripts")
+
+
+def test_ros2_run_contract():
+    from ament_index_python.packages import get_package_prefix, get_package_share_directory
+
+    prefix = Path(get_package_prefix("heli_ft_control"))
+    assert (prefix / "share/ament_index/resource_index/packages/heli_ft_control").is_file()
+    assert (Path(get_package_share_directory("heli_ft_control")) / "package.xml").is_file()
+    dist = importlib.metadata.distribution("heli_ft_control")
+    assert str(Path(dist.locate_file("")).resolve()).startswith(str(prefix.resolve())), \
+        "the imported heli_ft_control must be the one installed in the overlay"
+    scripts = _declared_console_scripts()
+    assert scripts, "the package declares no executables"
+    for name in scripts:
+        exe = prefix / "lib" / "heli_ft_control" / name
+        assert exe.is_file(), f"{exe} missing"
+        assert os.access(exe, os.X_OK), f"{exe} not executable"
+
+
+def test_installed_msg_definitions_parse_with_rosbags():
+    from ament_index_python.packages import get_package_share_directory
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    share = Path(get_package_share_directory("heli_msgs")) / "msg"
+    files = sorted(share.glob("*.msg"))
+    assert sorted(f.stem for f in files) == sorted(TYPES)
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = {}
+    for f in files:
+        types.update(get_types_from_msg(f.read_text(), f"heli_msgs/msg/{f.stem}"))
+    store.register(types)
+    for t in TYPES:
+        cls = store.types[f"heli_msgs/msg/{t}"]
+        expected = list(filled(t).get_fields_and_field_types())
+        fields = [f for f in cls.__dataclass_fields__ if not f.startswith("__") and not f.isupper()]
+        assert fields == expected, t

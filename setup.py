@@ -9,6 +9,11 @@ PACKAGE = "heli_ft_control"
 # which is where `ros2 run heli_ft_control <name>` looks.
 CONSOLE_SCRIPTS = {
     "simulate": "heli_ft_control.simulate:main",
+    "plant": "heli_ft_control.nodes.plant_node:main",
+    "reference": "heli_ft_control.nodes.reference_node:main",
+    "observer": "heli_ft_control.nodes.observer_node:main",
+    "controller": "heli_ft_control.nodes.controller_node:main",
+    "recorder": "heli_ft_control.nodes.recorder_node:main",
 }
 
 setup(
@@ -16,6 +21,7 @@ setup(
     version="0.1.0",
     packages=[
         "heli_ft_control",
+        "heli_ft_control.nodes",
         "heli_sim",
     ],
     data_files=[

@@ -11,5 +11,7 @@ export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 if [ -f "${_ws_root}/install/setup.bash" ]; then
   # shellcheck disable=SC1091
   source "${_ws_root}/install/setup.bash"
+  # the package's executables (where `ros2 run heli_ft_control <name>` finds them)
+  export PATH="${_ws_root}/install/heli_ft_control/lib/heli_ft_control:${PATH}"
 fi
 unset _ws_root

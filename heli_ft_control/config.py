@@ -68,6 +68,7 @@ SCHEMA: dict[str, list[Param]] = {
         _p("seed", 0, "-", "run seed: fixes the model uncertainty Delta and the wind noise", 0, 2**31 - 1),
         _p("duration", 30.0, "s", "simulated flight time", 0.01, 3600.0),
         _p("control_period", 0.005, "s", "lockstep step: control, observer and state publishing period", 0.0005, 0.1),
+        _p("realtime", False, "-", "pace the plant by the wall clock instead of lockstep (late commands are held)"),
         _p("model.m", _M.m, "kg", "mass", 0.1, 1000.0),
         _p("model.g", _M.g, "m/s^2", "gravity", 0.0, 20.0),
         _p("model.inertia", [_M.Jxx, _M.Jyy, _M.Jzz, _M.Jxz], "kg m^2", "[Jxx, Jyy, Jzz, Jxz]", -100.0, 100.0),
@@ -94,9 +95,10 @@ SCHEMA: dict[str, list[Param]] = {
         _p("guard_angle", 80.0, "deg", "|roll| or |pitch| beyond this ends the run as diverged", 1.0, 89.9),
         _p("guard_position", 1000.0, "m", "|position| beyond this ends the run as diverged", 1.0, 1e6),
         _p("command_timeout", 10.0, "s", "wall time to wait for a step's command before failing the run", 0.1, 3600.0),
-        _p("realtime", False, "-", "run against the wall clock instead of lockstep"),
         _p("start_delay", 0.0, "s", "wall time to wait for subscribers before the first step (0 = until matched)", 0.0, 60.0),
         _p("command_range", 10.0, "rad", "a command with |value| beyond this is rejected", 0.0, 1e3),
+        _p("wait_for", "reference,observer,controller,recorder", "-",
+           "comma-separated nodes whose /heli/ready report the first step waits for"),
     ],
     "reference": [
         _p("switch_time", 7.0, "s", "end of the climb, start of the figure-8", 0.0, 3600.0),
@@ -127,6 +129,10 @@ SCHEMA: dict[str, list[Param]] = {
         _p("output_dir", "bags", "-", "folder the run folder is created in"),
         _p("run_id", "", "-", "run folder name (empty = <mode>-seed<seed>-<utc time>)"),
         _p("chunk_size", 262144, "bytes", "MCAP chunk size; each full chunk is flushed to disk", 1024, 64 * 2**20),
+        _p("config_file", "", "-", "parameter file of the run, embedded in the bag (set by sil)"),
+        _p("controller_mode", "", "-", "controller mode of the run, embedded in the bag (set by sil)"),
+        _p("git_commit", "", "-", "source commit of the run if known, embedded in the bag (set by sil)"),
+        _p("idle_timeout", 1.0, "s", "after the plant's final status, close once no message came for this long", 0.05, 60.0),
     ],
 }
 

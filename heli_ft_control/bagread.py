@@ -1,0 +1,152 @@
+"""Read a recorder bag (a rosbag2 MCAP run folder, or the .mcap itself) into arrays. No ROS.
+
+Uses rosbags' AnyReader; the message types come from the bag's own ros2msg schemas, so a
+bag is readable without the heli_msgs package installed.
+"""
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import topics
+from .errors import BagError
+
+RUN_STATES = {0: "running", 1: "finished", 2: "diverged", 3: "failed"}
+REQUIRED = (topics.STATE, topics.REFERENCE)
+
+
+@dataclass
+class RunData:
+    path: Path
+    meta: dict[str, str]
+    control_period: float
+    mode: str
+    seed: int | None
+    t: NDArray[np.float64]                     # state times t_k [s]
+    step: NDArray[np.int64]
+    position: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+    euler: NDArray[np.float64]
+    omega: NDArray[np.float64]
+    reference: NDArray[np.float64]             # P_d at the state times (NaN where missing)
+    series: dict[str, dict[str, NDArray]] = field(default_factory=dict)   # other topics, by field
+    counts: dict[str, int] = field(default_factory=dict)
+    status: str = "unknown"
+    status_reason: str = ""
+    status_sim_time: float = float("nan")
+    rejected_commands: int = 0
+    late_commands: int = 0
+
+    @property
+    def diverged(self) -> bool:
+        return self.status == "diverged"
+
+
+def _resolve(path: Path) -> Path:
+    if not path.exists():
+        raise BagError(f"{path}: no such bag (expected a run folder with metadata.yaml or an .mcap file)")
+    return path
+
+
+def _mcap_metadata(path: Path) -> dict[str, dict[str, str]]:
+    """MCAP metadata records of the bag's .mcap file(s) ({} if unreadable)."""
+    from mcap.reader import make_reader
+    files = [path] if path.is_file() else sorted(path.glob("*.mcap"))
+    out: dict[str, dict[str, str]] = {}
+    for f in files:
+        try:
+            with open(f, "rb") as fh:
+                reader = make_reader(fh)
+                for rec in reader.iter_metadata():
+                    out[rec.name] = dict(rec.metadata)
+        except Exception:  # noqa: BLE001 - truncated file: no summary; the messages may still read
+            pass
+    return out
+
+
+def _vec(msgs, name):
+    return np.array([np.asarray(getattr(m, name), dtype=float) for m in msgs]) if msgs else np.zeros((0, 3))
+
+
+def read_run(path: str | Path, control_period: float | None = None) -> RunData:
+    """Load one run. Raises BagError saying what is missing when the bag is not a run bag."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2.errors import ReaderError as Rosbag2Error
+
+    path = _resolve(Path(path))
+    meta_all = _mcap_metadata(path)
+    meta = meta_all.get("heli_ft_control", {})
+    msgs: dict[str, list] = {t: [] for t in topics.RECORDED}
+    try:
+        with AnyReader([path]) as reader:
+            have = {c.topic for c in reader.connections}
+            missing = [t for t in REQUIRED if t not in have]
+            if missing:
+                raise BagError(f"{path}: not a heli_ft_control run bag: topic(s) {', '.join(missing)} missing "
+                               f"(it has {', '.join(sorted(have)) or 'no topics'})")
+            conns = [c for c in reader.connections if c.topic in msgs]
+            for con, _, raw in reader.messages(connections=conns):
+                msgs[con.topic].append(reader.deserialize(raw, con.msgtype))
+    except BagError:
+        raise
+    except (Rosbag2Error, Exception) as exc:  # noqa: BLE001 - rosbags raises several types
+        raise BagError(f"{path}: cannot read the bag: {type(exc).__name__}: {exc}") from None
+    dt = control_period or (float(meta["control_period"]) if "control_period" in meta else None)
+    states = msgs[topics.STATE]
+    if not states:
+        raise BagError(f"{path}: topic {topics.STATE} has no messages")
+    if dt is None:
+        if len(states) > 1:
+            s0, s1 = states[0], states[1]
+            ns = lambda m: m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec  # noqa: E731
+            dt = (ns(s1) - ns(s0)) / 1e9 / max(1, s1.step - s0.step)
+        else:
+            raise BagError(f"{path}: no control_period in the bag's metadata and too few states to infer it")
+    dt_ns = int(round(dt * 1e9))
+
+    def kof(stamp) -> int:
+        return int(round((stamp.sec * 1_000_000_000 + stamp.nanosec) / dt_ns))
+
+    step = np.array([int(m.step) for m in states], dtype=np.int64)
+    t = step * dt
+    ref_by_k = {kof(m.header.stamp): np.asarray(m.position, dtype=float) for m in msgs[topics.REFERENCE]}
+    reference = np.array([ref_by_k.get(int(k), np.full(3, np.nan)) for k in step])
+    run = RunData(path=path, meta=meta, control_period=dt, mode=meta.get("controller_mode", ""),
+                  seed=int(meta["seed"]) if meta.get("seed", "").isdigit() else None,
+                  t=t, step=step, position=_vec(states, "position"), velocity=_vec(states, "velocity"),
+                  euler=_vec(states, "euler"), omega=_vec(states, "angular_velocity"), reference=reference,
+                  counts={k: len(v) for k, v in msgs.items()})
+    for topic, fields in ((topics.ESTIMATE, ("force", "force_rate", "force_accel", "moment", "moment_rate", "moment_accel")),
+                          (topics.TRUTH, ("force", "force_rate", "force_accel", "moment", "moment_rate", "moment_accel", "wind")),
+                          (topics.COMMAND, ("collective", "longitudinal", "lateral", "pedal")),
+                          (topics.DIAGNOSTICS, ("thrust", "saturated", "guard_tripped", "transition_moment", "rejected_inputs"))):
+        ms = msgs[topic]
+        if not ms:
+            continue
+        d = {"t": np.array([kof(m.header.stamp) for m in ms], dtype=float) * dt}
+        for f in fields:
+            d[f] = np.array([np.asarray(getattr(m, f), dtype=float) for m in ms])
+        run.series[topic] = d
+    if msgs[topics.STATUS]:
+        last = msgs[topics.STATUS][-1]
+        run.status = RUN_STATES.get(int(last.state), "unknown")
+        run.status_reason = last.reason
+        run.status_sim_time = float(last.sim_time)
+        run.rejected_commands = int(last.rejected_commands)
+        run.late_commands = int(last.late_commands)
+    if mode := run.mode:
+        run.mode = mode
+    elif topics.DIAGNOSTICS in run.series:
+        modes = {0: "ft_do", 1: "ft", 2: "bs"}
+        run.mode = modes.get(int(msgs[topics.DIAGNOSTICS][0].mode), "")
+    return run
+
+
+def cdr_stamp(data: bytes) -> int:
+    little = data[1] == 1
+    sec, nsec = struct.unpack_from("<iI" if little else ">iI", data, 4)
+    return sec * 1_000_000_000 + nsec

@@ -1,0 +1,1 @@
+"""Thin rclpy adapters around the core classes: parameters in, messages to arrays, call, publish."""

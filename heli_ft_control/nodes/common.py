@@ -1,0 +1,130 @@
+"""Shared plumbing of the nodes: QoS, parameter declaration from the schema, stamps, main()."""
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any, Callable
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from .. import topics
+from ..config import ROS_BUILTIN, common_check, node_params
+from ..errors import ConfigError
+
+LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
+                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class HeliNode(Node):
+    """A node whose parameters are exactly ``config.node_params(name)``, validated at start."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+        self.values = self._declare_and_read(name)
+        self.exit_code = 0
+        self.rejected = 0
+
+    def _declare_and_read(self, name: str) -> dict[str, Any]:
+        values: dict[str, Any] = {}
+        declared = set()
+        for p in node_params(name):
+            desc = ParameterDescriptor(description=f"{p.description} [{p.unit}]", read_only=True, dynamic_typing=True)
+            if p.kind == "float" and p.lo is not None:
+                desc.floating_point_range = [FloatingPointRange(from_value=float(p.lo), to_value=float(p.hi), step=0.0)]
+            elif p.kind == "int" and p.lo is not None:
+                desc.integer_range = [IntegerRange(from_value=int(p.lo), to_value=int(p.hi), step=0)]
+            if p.choices:
+                desc.additional_constraints = f"one of {list(p.choices)}"
+            elif p.kind == "float_list":
+                desc.additional_constraints = f"{p.length} numbers in [{p.lo}, {p.hi}]"
+            declared.add(p.name)
+            raw = self.declare_parameter(p.name, p.default, desc).value
+            from ..config import check_value
+            values[p.name] = check_value(p, list(raw) if isinstance(raw, (list, tuple)) or hasattr(raw, "tolist") else raw, name)
+        unknown = [k for k in self._parameter_overrides if k not in declared and k not in ROS_BUILTIN
+                   and not k.startswith("qos_overrides.")]
+        if unknown:
+            raise ConfigError(f"unknown parameter(s) for node '{name}': {', '.join(sorted(unknown))}")
+        common_check(values, f"{name}: ")
+        return values
+
+    @property
+    def dt(self) -> float:
+        return self.values["control_period"]
+
+    @property
+    def dt_ns(self) -> int:
+        return int(round(self.values["control_period"] * 1e9))
+
+    def step_of(self, stamp) -> int:
+        """Lockstep index of a header stamp (t_k = k * control_period)."""
+        ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        return int(round(ns / self.dt_ns))
+
+    def stamp_of(self, k: int, stamp) -> None:
+        ns = k * self.dt_ns
+        stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
+
+    def announce_ready(self) -> None:
+        """Tell the plant (latched /heli/ready) that this node's endpoints are up."""
+        pub = getattr(self, "_ready_pub", None)
+        if pub is None:
+            pub = self._ready_pub = self.create_publisher(String, topics.READY, LATCHED_QOS)
+        pub.publish(String(data=self.get_name()))
+
+    def reject(self, what: str) -> None:
+        self.rejected += 1
+        if self.rejected <= 10 or self.rejected % 100 == 0:
+            self.get_logger().warning(f"rejected {what} (rejected so far: {self.rejected})")
+
+
+def finite(values) -> bool:
+    return all(math.isfinite(float(v)) for v in values)
+
+
+def make_executor():
+    """The events executor where available (several times faster than the default)."""
+    try:
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    except Exception:  # noqa: BLE001 - older rclpy
+        return SingleThreadedExecutor()
+
+
+def run_node(factory: Callable[[], HeliNode], name: str, args: list[str] | None = None,
+             body: Callable[[HeliNode, Any], None] | None = None) -> int:
+    """Standard main: init, build (ConfigError -> exit 2 before anything starts), spin, shut down."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = factory()
+        except ConfigError as exc:
+            print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
+            return 2
+        executor = make_executor()
+        executor.add_node(node)
+        if body is None:
+            while rclpy.ok() and node.exit_code == 0 and not getattr(node, "done", False):
+                executor.spin_once(timeout_sec=0.1)
+        else:
+            body(node, executor)
+        return node.exit_code
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return node.exit_code if node is not None else 0
+    finally:
+        if node is not None:
+            on_exit = getattr(node, "on_exit", None)
+            if on_exit is not None:
+                on_exit()
+            node.destroy_node()
+        rclpy.try_shutdown()

@@ -1,0 +1,114 @@
+"""``controller`` node: FT+DO / FT / BS (parameter ``mode``) -> /heli/actuator_cmd.
+
+Step k uses state_k, ref_k and (ft_do only) estimate_k, matched by stamp, in step order.
+A guard that fires (attitude, thrust) publishes diagnostics with guard_tripped and the
+reason, and no command: the plant ends the run as diverged.
+"""
+from __future__ import annotations
+
+import sys
+
+from heli_msgs.msg import (ActuatorCommand, ControllerDiagnostics, DisturbanceEstimate, HeliState,
+                           TrajectoryReference)
+
+from heli_sim.errors import Diverged
+
+from .. import topics
+from ..config import controller_config_from, model_from
+from ..controllers import MODE_CODES, TrackingController
+from .common import LOCKSTEP_QOS, HeliNode, finite, run_node
+from .conversions import (command_to_msg, diagnostics_to_msg, estimate_from_msg, estimate_values,
+                          reference_from_msg, reference_values, state_from_msg, state_values)
+
+
+class ControllerNode(HeliNode):
+    def __init__(self) -> None:
+        super().__init__("controller")
+        self.controller = TrackingController(model_from(self.values), controller_config_from(self.values))
+        self.mode = self.values["mode"]
+        self.states: dict[int, dict] = {}
+        self.refs: dict[int, TrajectoryReference] = {}
+        self.ests: dict[int, DisturbanceEstimate] = {}
+        self.next_k = 0
+        self.tripped = False
+        self.cmd_pub = self.create_publisher(ActuatorCommand, topics.COMMAND, LOCKSTEP_QOS)
+        self.diag_pub = self.create_publisher(ControllerDiagnostics, topics.DIAGNOSTICS, LOCKSTEP_QOS)
+        self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_QOS)
+        self.create_subscription(TrajectoryReference, topics.REFERENCE, self.on_ref, LOCKSTEP_QOS)
+        self.create_subscription(DisturbanceEstimate, topics.ESTIMATE, self.on_est, LOCKSTEP_QOS)
+        self._ready_timer = self.create_timer(0.05, self._check_ready)
+
+    def _check_ready(self) -> None:
+        needed = [topics.STATE, topics.REFERENCE] + ([topics.ESTIMATE] if self.mode == "ft_do" else [])
+        if self.cmd_pub.get_subscription_count() >= 1 and all(self.count_publishers(t) >= 1 for t in needed):
+            self._ready_timer.cancel()
+            self.announce_ready()
+
+    def on_state(self, msg: HeliState) -> None:
+        if not finite(state_values(msg)):
+            self.reject(f"state of step {msg.step}: not finite")
+            return
+        k = int(msg.step)
+        if k >= self.next_k and k not in self.states:
+            self.states[k] = state_from_msg(msg)
+            self.process()
+
+    def on_ref(self, msg: TrajectoryReference) -> None:
+        if not finite(reference_values(msg)):
+            self.reject("reference: not finite")
+            return
+        k = self.step_of(msg.header.stamp)
+        if k >= self.next_k:
+            self.refs.setdefault(k, msg)
+            self.process()
+
+    def on_est(self, msg: DisturbanceEstimate) -> None:
+        if not finite(estimate_values(msg)):
+            self.reject("disturbance estimate: not finite")
+            return
+        k = self.step_of(msg.header.stamp)
+        if k >= self.next_k:
+            self.ests.setdefault(k, msg)
+            self.process()
+
+    def process(self) -> None:
+        need_est = self.mode == "ft_do"
+        while (not self.tripped and self.next_k in self.states and self.next_k in self.refs
+               and (not need_est or self.next_k in self.ests)):
+            k = self.next_k
+            t = k * self.dt
+            s = self.states.pop(k)
+            ref = reference_from_msg(self.refs.pop(k), t)
+            est_msg = self.ests.pop(k, None)
+            est = estimate_from_msg(est_msg) if (need_est and est_msg is not None) else None
+            diag = ControllerDiagnostics()
+            self.stamp_of(k, diag.header.stamp)
+            diag.mode = MODE_CODES[self.mode]
+            try:
+                out = self.controller.compute(t, s["position"], s["velocity"], s["euler"], s["angular_velocity"],
+                                              ref, est, self.dt)
+            except Diverged as exc:
+                self.tripped = True
+                diag.guard_tripped = True
+                diag.guard_reason = exc.reason
+                diag.rejected_inputs = self.rejected
+                self.diag_pub.publish(diag)
+                self.get_logger().error(str(exc))
+                return
+            cmd = ActuatorCommand()
+            self.stamp_of(k, cmd.header.stamp)
+            command_to_msg(cmd, out.command)
+            self.cmd_pub.publish(cmd)
+            diagnostics_to_msg(diag, out.diagnostics)
+            diag.rejected_inputs = self.rejected
+            self.diag_pub.publish(diag)
+            self.next_k += 1
+            self.ests.pop(k - 1, None)
+
+
+def main(args=None) -> int:
+    return run_node(ControllerNode, "controller", args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

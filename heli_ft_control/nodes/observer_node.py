@@ -1,0 +1,87 @@
+"""``observer`` node: the HOSMDO on /heli/state and /heli/actuator_cmd -> /heli/disturbance/estimate.
+
+Step k needs state_k and the command u_{k-1} applied over the last interval (matched by
+stamp); in real-time mode a missing u_{k-1} is replaced by the last command received.
+"""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from heli_msgs.msg import ActuatorCommand, DisturbanceEstimate, HeliState
+
+from .. import topics
+from ..config import model_from, observer_config_from
+from ..observer import DisturbanceObserver
+from .common import LOCKSTEP_QOS, HeliNode, finite, run_node
+from .conversions import command_from_msg, estimate_to_msg, state_from_msg, state_values
+
+
+class ObserverNode(HeliNode):
+    def __init__(self) -> None:
+        super().__init__("observer")
+        self.observer = DisturbanceObserver(model_from(self.values), observer_config_from(self.values))
+        self.realtime = self.values["realtime"]
+        self.states: dict[int, dict] = {}
+        self.cmds: dict[int, tuple] = {}
+        self.last_cmd = (0.0, 0.0, 0.0, 0.0)
+        self.next_k = 0
+        self.pub = self.create_publisher(DisturbanceEstimate, topics.ESTIMATE, LOCKSTEP_QOS)
+        self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_QOS)
+        self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_QOS)
+        self._ready_timer = self.create_timer(0.05, self._check_ready)
+
+    def _check_ready(self) -> None:
+        if self.pub.get_subscription_count() >= 1 and self.count_publishers(topics.STATE) >= 1:
+            self._ready_timer.cancel()
+            self.announce_ready()
+
+    def on_state(self, msg: HeliState) -> None:
+        if not finite(state_values(msg)):
+            self.reject(f"state of step {msg.step}: not finite")
+            return
+        k = int(msg.step)
+        if k < self.next_k or k in self.states:
+            return
+        self.states[k] = state_from_msg(msg)
+        self.process()
+
+    def on_cmd(self, msg: ActuatorCommand) -> None:
+        u = command_from_msg(msg)
+        if not finite(u):
+            self.reject(f"actuator command at t = {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d}: not finite")
+            return
+        self.cmds[self.step_of(msg.header.stamp)] = u
+        self.process()
+
+    def process(self) -> None:
+        while self.next_k in self.states:
+            k = self.next_k
+            if k > 0:
+                if (k - 1) in self.cmds:
+                    u_prev = self.cmds.pop(k - 1)
+                elif self.realtime:
+                    u_prev = self.last_cmd
+                else:
+                    return          # lockstep: wait for u_{k-1}
+            else:
+                u_prev = (0.0, 0.0, 0.0, 0.0)
+            self.last_cmd = u_prev
+            s = self.states.pop(k)
+            est = self.observer.update(s["velocity"], s["euler"], s["angular_velocity"], np.asarray(u_prev), self.dt)
+            msg = DisturbanceEstimate()
+            self.stamp_of(k, msg.header.stamp)
+            estimate_to_msg(msg, est)
+            msg.rejected_inputs = self.rejected
+            self.pub.publish(msg)
+            self.next_k += 1
+            for old in [j for j in self.cmds if j < k - 1]:
+                del self.cmds[old]
+
+
+def main(args=None) -> int:
+    return run_node(ObserverNode, "observer", args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,224 @@
+"""``plant`` node: the helicopter (heli_sim) and the clock of the graph.
+
+Lockstep (default): at step k publish /clock = t_k, /heli/state and /heli/disturbance/truth
+stamped t_k, then wait (wall-clock timeout ``command_timeout``) for the actuator command
+stamped t_k and integrate to t_{k+1}. Real-time (``realtime: true``): steps are paced by
+the wall clock; a command that has not arrived in time is counted late and the last one
+held. Invalid commands (NaN/Inf, |u| > command_range) are rejected, counted and logged;
+the last valid command is held. /heli/status (latched) reports progress and the end:
+FINISHED, DIVERGED (guard, with time and reason) or FAILED (what is missing).
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import rclpy
+from rclpy.duration import Duration
+from heli_msgs.msg import ActuatorCommand, ControllerDiagnostics, DisturbanceEstimate, HeliState, RunStatus
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+
+from heli_sim.errors import Diverged
+from heli_sim.plant import Plant
+
+from .. import topics
+from ..config import plant_config_from
+from .common import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, HeliNode, finite, run_node
+from .conversions import command_from_msg, estimate_to_msg, state_to_msg
+
+EXIT_DIVERGED = 3
+EXIT_FAILED = 4
+
+
+class PlantNode(HeliNode):
+    def __init__(self) -> None:
+        super().__init__("plant")
+        v = self.values
+        self.plant = Plant(plant_config_from(v, "plant: "), v["seed"], v["duration"])
+        self.n_steps = int(round(v["duration"] / self.dt))
+        self.realtime = v["realtime"]
+        self.timeout = v["command_timeout"]
+        self.command_range = v["command_range"]
+        self.peers = [p.strip() for p in v["wait_for"].split(",") if p.strip()]
+        self.clock_pub = self.create_publisher(Clock, topics.CLOCK, CLOCK_QOS)
+        self.state_pub = self.create_publisher(HeliState, topics.STATE, LOCKSTEP_QOS)
+        self.truth_pub = self.create_publisher(DisturbanceEstimate, topics.TRUTH, LOCKSTEP_QOS)
+        self.status_pub = self.create_publisher(RunStatus, topics.STATUS, LATCHED_QOS)
+        self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_QOS)
+        self.create_subscription(ControllerDiagnostics, topics.DIAGNOSTICS, self.on_diag, LOCKSTEP_QOS)
+        self.create_subscription(String, topics.READY, self.on_ready, LATCHED_QOS)
+        self.ready: set[str] = set()
+        self.cmds: dict[int, tuple] = {}
+        self.invalid_for: set[int] = set()
+        self.guard: tuple[int, str] | None = None
+        self.last_valid = (0.0, 0.0, 0.0, 0.0)
+        self.late = 0
+        self.k = 0
+        self.wall0 = None
+
+    # ------------------------------------------------------------------ inputs
+    def on_ready(self, msg: String) -> None:
+        self.ready.add(msg.data)
+
+    def on_cmd(self, msg: ActuatorCommand) -> None:
+        u = command_from_msg(msg)
+        k = self.step_of(msg.header.stamp)
+        if not finite(u):
+            self.invalid_for.add(k)
+            self.reject(f"actuator command for step {k}: not finite {u}")
+        elif max(abs(x) for x in u) > self.command_range:
+            self.invalid_for.add(k)
+            self.reject(f"actuator command for step {k}: |u| beyond command_range = {self.command_range} rad {u}")
+        elif k >= self.k:
+            self.cmds.setdefault(k, u)
+
+    def on_diag(self, msg: ControllerDiagnostics) -> None:
+        if msg.guard_tripped and self.guard is None:
+            self.guard = (self.step_of(msg.header.stamp), msg.guard_reason)
+
+    # ------------------------------------------------------------------ outputs
+    def publish_step(self, k: int) -> None:
+        clock = Clock()
+        self.stamp_of(k, clock.clock)
+        self.clock_pub.publish(clock)
+        st = HeliState()
+        self.stamp_of(k, st.header.stamp)
+        state_to_msg(st, self.plant.state_arrays(), k)
+        st.rejected_commands = self.rejected
+        st.late_commands = self.late
+        self.state_pub.publish(st)
+        truth = DisturbanceEstimate()
+        self.stamp_of(k, truth.header.stamp)
+        estimate_to_msg(truth, self.plant.truth())
+        truth.rejected_inputs = self.rejected
+        self.truth_pub.publish(truth)
+
+    def publish_status(self, state: int, reason: str = "") -> None:
+        msg = RunStatus()
+        self.stamp_of(self.k, msg.header.stamp)
+        msg.state = state
+        msg.reason = reason
+        msg.step = self.k
+        msg.sim_time = self.k * self.dt
+        msg.wall_time = 0.0 if self.wall0 is None else time.monotonic() - self.wall0
+        msg.rejected_commands = self.rejected
+        msg.late_commands = self.late
+        self.status_pub.publish(msg)
+
+    # ------------------------------------------------------------------ run
+    def wait_ready(self, executor) -> bool:
+        deadline = time.monotonic() + self.timeout
+        delay = self.values["start_delay"]
+        while rclpy.ok():
+            have = all(p in self.ready for p in self.peers) and self.state_pub.get_subscription_count() >= 1
+            if have and delay <= 0:
+                return True
+            if have:
+                end = time.monotonic() + delay
+                while time.monotonic() < end:
+                    executor.spin_once(timeout_sec=0.01)
+                return True
+            if time.monotonic() > deadline:
+                missing = [p for p in self.peers if p not in self.ready]
+                self.fail(f"start-up: no ready report within {self.timeout:g} s from node(s) {', '.join(missing)}")
+                return False
+            executor.spin_once(timeout_sec=0.05)
+        return False
+
+    def fail(self, reason: str) -> None:
+        self.get_logger().error(reason)
+        self.publish_status(RunStatus.FAILED, reason)
+        self.exit_code = EXIT_FAILED
+
+    def command_for(self, k: int, executor):
+        """Lockstep: the valid command stamped t_k, or the last valid one if k's was rejected."""
+        deadline = time.monotonic() + self.timeout
+        while rclpy.ok():
+            if k in self.cmds:
+                return self.cmds.pop(k)
+            if k in self.invalid_for:
+                return self.last_valid
+            if self.guard is not None and self.guard[0] <= k:
+                return None
+            if time.monotonic() > deadline:
+                self.fail(f"no /heli/actuator_cmd for step {k} (t = {k * self.dt:.3f} s) within "
+                          f"{self.timeout:g} s: the controller is missing or stalled "
+                          f"(its publisher count is {self.count_publishers(topics.COMMAND)})")
+                return None
+            executor.spin_once(timeout_sec=self.timeout)
+        return None
+
+    def run(self, executor) -> None:
+        if not self.wait_ready(executor):
+            return
+        self.wall0 = time.monotonic()
+        self.publish_status(RunStatus.RUNNING)
+        report_every = max(1, int(round(1.0 / self.dt)))
+        for k in range(self.n_steps + 1):
+            self.k = k
+            self.publish_step(k)
+            if k % report_every == 0 and k:
+                self.publish_status(RunStatus.RUNNING)
+            if k == self.n_steps:
+                break
+            if self.realtime:
+                u = self.realtime_command(k, executor)
+            else:
+                u = self.command_for(k, executor)
+            if u is None:
+                if self.guard is not None:
+                    self.end_diverged(Diverged(self.guard[0] * self.dt, "controller guard: " + self.guard[1]))
+                return
+            self.last_valid = u
+            try:
+                self.plant.step(u, self.dt)
+            except Diverged as exc:
+                self.k = k + 1
+                self.end_diverged(exc)
+                return
+            for old in [j for j in self.invalid_for if j <= k]:
+                self.invalid_for.discard(old)
+        self.publish_status(RunStatus.FINISHED)
+        self.get_logger().info(f"finished {self.n_steps} steps ({self.n_steps * self.dt:g} s simulated) in "
+                               f"{time.monotonic() - self.wall0:.2f} s wall; rejected commands {self.rejected}, "
+                               f"late {self.late}")
+
+    def realtime_command(self, k: int, executor):
+        due = self.wall0 + (k + 1) * self.dt
+        while rclpy.ok() and time.monotonic() < due and k not in self.cmds:
+            executor.spin_once(timeout_sec=max(0.0, due - time.monotonic()))
+        if self.guard is not None and self.guard[0] <= k:
+            return None
+        if k in self.cmds:
+            u = self.cmds.pop(k)
+            while time.monotonic() < due:
+                executor.spin_once(timeout_sec=max(0.0, due - time.monotonic()))
+            return u
+        self.late += 1
+        return self.last_valid
+
+    def end_diverged(self, exc: Diverged) -> None:
+        msg = f"diverged at t = {exc.time:.3f} s: {exc.reason}"
+        self.get_logger().error(msg)
+        self.publish_status(RunStatus.DIVERGED, msg)
+        self.exit_code = EXIT_DIVERGED
+
+    def on_exit(self) -> None:
+        for pub in (self.state_pub, self.truth_pub, self.status_pub):
+            try:
+                pub.wait_for_all_acked(Duration(seconds=2.0))
+            except Exception:  # noqa: BLE001 - context already shut down
+                pass
+
+
+def _body(node: PlantNode, executor) -> None:
+    node.run(executor)
+
+
+def main(args=None) -> int:
+    return run_node(PlantNode, "plant", args, body=_body)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

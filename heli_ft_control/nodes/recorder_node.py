@@ -1,0 +1,123 @@
+"""``recorder`` node: every topic of the graph into ``<output_dir>/<run_id>/`` (rosbag2 MCAP).
+
+Raw subscriptions: the CDR bytes are written exactly as they came off the wire, with the
+message's simulated stamp as log time (so bag contents are deterministic). The run's
+configuration is embedded as MCAP metadata. The bag is closed properly after the plant's
+final status (once the graph has gone quiet), on SIGINT/SIGTERM, or when the process is
+asked to stop by the launcher because another node died.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import rclpy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from heli_msgs.msg import RunStatus
+
+from .. import __version__, topics
+from ..bagwriter import BagWriter, header_stamp_ns, qos_to_yaml
+from ..errors import ConfigError
+from ..msgdefs import full_msgdef, type_hash
+from .common import LATCHED_QOS, LOCKSTEP_QOS, HeliNode, run_node
+
+RECORDER_CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
+                                reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+
+def _type_class(ros_type: str):
+    pkg, _, name = ros_type.split("/")
+    module = __import__(f"{pkg}.msg", fromlist=[name])
+    return getattr(module, name)
+
+
+class RecorderNode(HeliNode):
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        v = self.values
+        run_id = v["run_id"] or (f"{v['controller_mode'] or 'run'}-seed{v['seed']}-"
+                                 f"{datetime.now(timezone.utc).strftime('%Y%m%dT%H%M%SZ')}")
+        folder = Path(v["output_dir"]) / run_id
+        if folder.exists():
+            raise ConfigError(f"parameter 'run_id': {folder} exists already; refusing to overwrite a recording")
+        self.writer = BagWriter(folder, chunk_size=v["chunk_size"])
+        self.folder = folder
+        self.final: RunStatus | None = None
+        self.last_msg = time.monotonic()
+        self.done = False
+        self._embed_config()
+        self.subs = []
+        for topic, ros_type in topics.RECORDED.items():
+            qos = (RECORDER_CLOCK_QOS if topic == topics.CLOCK else LATCHED_QOS if topic == topics.STATUS
+                   else LOCKSTEP_QOS)
+            cls = _type_class(ros_type)
+            self.subs.append(self.create_subscription(cls, topic, self._make_cb(topic, ros_type), qos, raw=True))
+        self.create_subscription(RunStatus, topics.STATUS, self.on_status, LATCHED_QOS)
+        self._ready_timer = self.create_timer(0.05, self._check_ready)
+        self._end_timer = self.create_timer(0.1, self._check_end)
+        self.get_logger().info(f"recording to {self.writer.path}")
+
+    def _embed_config(self) -> None:
+        v = self.values
+        text = ""
+        if v["config_file"]:
+            try:
+                text = Path(v["config_file"]).read_text()
+            except OSError as exc:
+                raise ConfigError(f"parameter 'config_file': cannot read {v['config_file']}: {exc}") from None
+        meta = {"package": "heli_ft_control", "version": __version__, "git_commit": v["git_commit"] or "unknown",
+                "controller_mode": v["controller_mode"], "seed": str(v["seed"]), "duration": repr(v["duration"]),
+                "control_period": repr(v["control_period"]), "realtime": str(v["realtime"]).lower(),
+                "config_file": v["config_file"], "config_yaml": text}
+        self.writer.add_metadata("heli_ft_control", meta)
+        self.writer.custom.update({k: meta[k] for k in ("controller_mode", "seed", "git_commit", "version")})
+
+    def _register(self, topic: str, ros_type: str) -> None:
+        infos = self.get_publishers_info_by_topic(topic)
+        self.writer.add_topic(topic, ros_type, full_msgdef(ros_type), qos_to_yaml([i.qos_profile for i in infos]),
+                              type_hash(ros_type))
+
+    def _make_cb(self, topic: str, ros_type: str):
+        def cb(data: bytes) -> None:
+            if self.writer.closed:
+                return
+            if topic not in self.writer.topics:
+                self._register(topic, ros_type)
+            self.writer.write(topic, data, header_stamp_ns(data))
+            self.last_msg = time.monotonic()
+        return cb
+
+    def _check_ready(self) -> None:
+        if all(self.count_publishers(t) >= 1 for t in topics.RECORDED):
+            for topic, ros_type in topics.RECORDED.items():
+                self._register(topic, ros_type)
+            self._ready_timer.cancel()
+            self.announce_ready()
+
+    def on_status(self, msg: RunStatus) -> None:
+        if msg.state != RunStatus.RUNNING and self.final is None:
+            self.final = msg
+
+    def _check_end(self) -> None:
+        if self.final is not None and time.monotonic() - self.last_msg > self.values["idle_timeout"]:
+            self.get_logger().info(f"run ended ({self.final.reason or 'finished'}); closing {self.writer.path}")
+            self.close()
+            self.done = True
+
+    def close(self) -> None:
+        if not self.writer.closed:
+            self.writer.close()
+
+    def on_exit(self) -> None:
+        self.close()
+
+
+def main(args=None) -> int:
+    return run_node(RecorderNode, "recorder", args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

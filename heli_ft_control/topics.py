@@ -1,0 +1,34 @@
+"""Every topic name of the graph, in one place (no ROS import: the offline tools use it too).
+
+QoS (documented in docs/GRAPH.md):
+- lockstep data (state, reference, estimate, truth, command, diagnostics): RELIABLE,
+  TRANSIENT_LOCAL, KEEP_LAST(LOCKSTEP_DEPTH). Reliable because every step needs every
+  message; transient-local with a deep history so a subscriber that matches a moment late
+  (the recorder at start-up) still receives the first steps.
+- /clock: as ROS 2 expects it (rosgraph_msgs/Clock, KEEP_LAST(1); the plant offers
+  RELIABLE, which also serves the BEST_EFFORT subscription of rclpy's TimeSource).
+- /heli/status and /heli/ready: RELIABLE, TRANSIENT_LOCAL (latched) life-cycle reports.
+"""
+CLOCK = "/clock"
+STATE = "/heli/state"
+REFERENCE = "/heli/reference"
+ESTIMATE = "/heli/disturbance/estimate"
+TRUTH = "/heli/disturbance/truth"
+COMMAND = "/heli/actuator_cmd"
+DIAGNOSTICS = "/heli/controller/diagnostics"
+STATUS = "/heli/status"
+READY = "/heli/ready"
+
+LOCKSTEP_DEPTH = 1000
+
+# topic -> ROS type, for the recorder and the bag readers
+RECORDED = {
+    CLOCK: "rosgraph_msgs/msg/Clock",
+    STATE: "heli_msgs/msg/HeliState",
+    REFERENCE: "heli_msgs/msg/TrajectoryReference",
+    ESTIMATE: "heli_msgs/msg/DisturbanceEstimate",
+    TRUTH: "heli_msgs/msg/DisturbanceEstimate",
+    COMMAND: "heli_msgs/msg/ActuatorCommand",
+    DIAGNOSTICS: "heli_msgs/msg/ControllerDiagnostics",
+    STATUS: "heli_msgs/msg/RunStatus",
+}

@@ -14,6 +14,7 @@ CONSOLE_SCRIPTS = {
     "observer": "heli_ft_control.nodes.observer_node:main",
     "controller": "heli_ft_control.nodes.controller_node:main",
     "recorder": "heli_ft_control.nodes.recorder_node:main",
+    "sil": "heli_ft_control.sil:main",
 }
 
 setup(

@@ -220,6 +220,26 @@ def read_param_file(path: str | Path) -> dict[str, dict[str, Any]]:
     return sections
 
 
+def _nest(flat: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for name, value in flat.items():
+        d = out
+        *parents, leaf = name.split(".")
+        for part in parents:
+            d = d.setdefault(part, {})
+        d[leaf] = value
+    return out
+
+
+def write_param_file(sections: dict[str, dict[str, Any]], overrides: dict[str, dict[str, Any]], path: str | Path) -> None:
+    """Write a ROS 2 parameter YAML: ``sections`` (as read_param_file returns) updated by ``overrides``."""
+    merged = {k: dict(v) for k, v in sections.items()}
+    for section, values in overrides.items():
+        merged.setdefault(section, {}).update(values)
+    doc = {section: {"ros__parameters": _nest(values)} for section, values in merged.items()}
+    Path(path).write_text(yaml.safe_dump(doc, sort_keys=False, default_flow_style=None))
+
+
 def resolve(sections: dict[str, dict[str, Any]], node: str, where: str = "") -> dict[str, Any]:
     """Values for one node: schema defaults, then ``/**``, then the node's section; checked."""
     known = {p.name: p for p in node_params(node)}

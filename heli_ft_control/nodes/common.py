@@ -8,6 +8,7 @@ from typing import Any, Callable
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
@@ -73,6 +74,10 @@ class HeliNode(Node):
     def stamp_of(self, k: int, stamp) -> None:
         ns = k * self.dt_ns
         stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
+
+    def wall_timer(self, period: float, callback):
+        """A timer on the steady clock: fires even before /clock starts under use_sim_time."""
+        return self.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def announce_ready(self) -> None:
         """Tell the plant (latched /heli/ready) that this node's endpoints are up."""

@@ -36,7 +36,7 @@ class ControllerNode(HeliNode):
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_QOS)
         self.create_subscription(TrajectoryReference, topics.REFERENCE, self.on_ref, LOCKSTEP_QOS)
         self.create_subscription(DisturbanceEstimate, topics.ESTIMATE, self.on_est, LOCKSTEP_QOS)
-        self._ready_timer = self.create_timer(0.05, self._check_ready)
+        self._ready_timer = self.wall_timer(0.05, self._check_ready)
 
     def _check_ready(self) -> None:
         needed = [topics.STATE, topics.REFERENCE] + ([topics.ESTIMATE] if self.mode == "ft_do" else [])

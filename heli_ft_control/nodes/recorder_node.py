@@ -56,8 +56,8 @@ class RecorderNode(HeliNode):
             cls = _type_class(ros_type)
             self.subs.append(self.create_subscription(cls, topic, self._make_cb(topic, ros_type), qos, raw=True))
         self.create_subscription(RunStatus, topics.STATUS, self.on_status, LATCHED_QOS)
-        self._ready_timer = self.create_timer(0.05, self._check_ready)
-        self._end_timer = self.create_timer(0.1, self._check_end)
+        self._ready_timer = self.wall_timer(0.05, self._check_ready)
+        self._end_timer = self.wall_timer(0.1, self._check_end)
         self.get_logger().info(f"recording to {self.writer.path}")
 
     def _embed_config(self) -> None:

@@ -25,7 +25,7 @@ class ReferenceNode(HeliNode):
         self.next_k = 0
         self.pub = self.create_publisher(TrajectoryReference, topics.REFERENCE, LOCKSTEP_QOS)
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_QOS)
-        self._ready_timer = self.create_timer(0.05, self._check_ready)
+        self._ready_timer = self.wall_timer(0.05, self._check_ready)
 
     def _check_ready(self) -> None:
         if self.pub.get_subscription_count() >= 1 and self.count_publishers(topics.STATE) >= 1:

@@ -1,0 +1,346 @@
+"""``sil``: start the whole graph for one controller (or all three, one after the other).
+
+sil [--controller ft_do|ft|bs|all] [--seed N] [--config FILE] [--duration S] [--out DIR]
+    [--realtime] [--timeout S] [--quiet]
+
+Each graph runs on its own free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set) with
+ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (unless set). Runs land in
+``<out>/<batch>/<mode>/`` (rosbag2 MCAP), node logs in ``<out>/<batch>/logs/``, the
+comparison table in ``<out>/<batch>/table.{md,csv,json}``; ``<out>/latest`` points at the
+batch. Exit status: 0 all runs finished, 1 a run diverged or failed (the message names the
+node and the reason), 2 bad arguments or parameters (nothing started), 130 interrupted.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+from .bagread import read_run
+from .config import COMMON, default_config_path, load_run_config, read_param_file, write_param_file
+from .controllers import MODES
+from .domain import graph_environment, lease_domain
+from .errors import BagError, ConfigError
+from .report import comparison, console_table, write_tables
+
+NODES = ("reference", "observer", "controller", "recorder", "plant")
+EXIT_CODES = {0: "finished", 3: "diverged", 4: "failed"}
+
+
+@dataclass
+class RunOutcome:
+    mode: str
+    folder: Path
+    status: str = "unknown"
+    message: str = ""
+    wall: float = 0.0
+    sim: float = 0.0
+    node_errors: list[str] = field(default_factory=list)
+
+
+def executable(name: str) -> list[str]:
+    """How to start node ``name``: the installed executable (ros2 run layout), else python -m."""
+    try:
+        from ament_index_python.packages import get_package_prefix
+        exe = Path(get_package_prefix("heli_ft_control")) / "lib" / "heli_ft_control" / name
+        if exe.is_file():
+            return [str(exe)]
+    except Exception:  # noqa: BLE001 - no ament index
+        pass
+    return [sys.executable, "-m", f"heli_ft_control.nodes.{name}_node"]
+
+
+def git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=Path(__file__).resolve().parent)
+        return out.stdout.strip() if out.returncode == 0 else ""
+    except (OSError, subprocess.SubprocessError):
+        return ""
+
+
+def signal_name(code: int) -> str:
+    if code < 0:
+        try:
+            return f"killed by signal {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
+def last_error_line(log: Path) -> str:
+    try:
+        lines = [ln.strip() for ln in log.read_text(errors="replace").splitlines() if ln.strip()]
+    except OSError:
+        return ""
+    for ln in reversed(lines):
+        if "error" in ln.lower() or "Error" in ln:
+            return ln[:300]
+    return lines[-1][:300] if lines else ""
+
+
+class Progress:
+    def __init__(self, enabled: bool, label: str, duration: float) -> None:
+        self.enabled = enabled and sys.stderr.isatty() or enabled == "force"
+        self.label = label
+        self.duration = duration
+        self.last = 0.0
+
+    def update(self, sim: float, wall: float) -> None:
+        if not self.enabled or time.monotonic() - self.last < 0.2:
+            return
+        self.last = time.monotonic()
+        frac = min(1.0, sim / self.duration) if self.duration else 1.0
+        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+        rtf = sim / wall if wall > 0 else 0.0
+        sys.stderr.write(f"\r{self.label:<6} [{bar}] {sim:6.2f}/{self.duration:g} s sim  {rtf:5.2f}x real time ")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+
+
+class StatusWatcher:
+    """A tiny rclpy node on the graph's domain that follows /heli/status for the progress bar."""
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy
+        from heli_msgs.msg import RunStatus
+        from rclpy.context import Context
+
+        from . import topics
+        from .nodes.common import LATCHED_QOS
+        self.rclpy = rclpy
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node("sil_status", context=self.context)
+        self.status = None
+        self.node.create_subscription(RunStatus, topics.STATUS, self._cb, LATCHED_QOS)
+        from rclpy.executors import SingleThreadedExecutor
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _cb(self, msg) -> None:
+        self.status = msg
+
+    def spin(self, timeout: float) -> None:
+        self.executor.spin_once(timeout_sec=timeout)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+def run_graph(mode: str, args, cfg_path: Path, batch: Path, env: dict, domain: int, interrupted: list) -> RunOutcome:
+    out = RunOutcome(mode=mode, folder=batch / mode)
+    logs = batch / "logs" / mode
+    logs.mkdir(parents=True, exist_ok=True)
+    overrides = {
+        COMMON: {"use_sim_time": True},
+        "plant": {"use_sim_time": False},
+        "controller": {"mode": mode},
+        "recorder": {"output_dir": str(batch), "run_id": mode, "controller_mode": mode,
+                     "git_commit": git_commit() or "unknown"},
+    }
+    if args.seed is not None:
+        overrides[COMMON]["seed"] = int(args.seed)
+    if args.duration is not None:
+        overrides[COMMON]["duration"] = float(args.duration)
+    if args.realtime:
+        overrides[COMMON]["realtime"] = True
+    if args.timeout:
+        overrides["plant"]["command_timeout"] = float(args.timeout)
+    run_params = logs / "params.yaml"
+    overrides["recorder"]["config_file"] = str(run_params)
+    write_param_file(read_param_file(cfg_path), overrides, run_params)
+    common = ["--ros-args", "--params-file", str(run_params)]
+    extra = {name: [] for name in NODES}
+    procs: dict[str, subprocess.Popen] = {}
+    files = {}
+    watcher = None
+    t0 = time.monotonic()
+    cfg = load_run_config(run_params)
+    duration = cfg.duration
+    progress = Progress("force" if args.progress == "always" else args.progress != "never", mode, duration)
+    try:
+        for name in NODES:
+            files[name] = open(logs / f"{name}.log", "w", encoding="utf-8")
+            procs[name] = subprocess.Popen(executable(name) + common + extra[name], env=env, stdin=subprocess.DEVNULL,
+                                           stdout=files[name], stderr=subprocess.STDOUT)
+        watcher = StatusWatcher(domain)
+        plant_code = None
+        while True:
+            watcher.spin(0.1)
+            st = watcher.status
+            if st is not None and st.wall_time > 0:
+                progress.update(st.sim_time, st.wall_time)
+            if interrupted:
+                out.status, out.message = "interrupted", "interrupted by the user (Ctrl-C)"
+                break
+            # the recorder exits 0 by itself once it has closed the bag after the final status
+            closed = (out.folder / "metadata.yaml").exists()
+            dead = [(n, p.returncode) for n, p in procs.items() if n != "plant" and p.poll() is not None
+                    and not (n == "recorder" and p.returncode == 0 and closed)]
+            if dead and procs["plant"].poll() is None:
+                n, code = dead[0]
+                why = last_error_line(logs / f"{n}.log")
+                out.status = "failed"
+                out.message = f"node '{n}' died ({signal_name(code)}) during the run" + (f": {why}" if why else "")
+                break
+            plant_code = procs["plant"].poll()
+            if plant_code is not None:
+                break
+        if plant_code is not None:
+            out.status = EXIT_CODES.get(plant_code, "failed")
+            if out.status == "finished":
+                out.message = "finished"
+            elif out.status == "diverged":
+                out.message = (st.reason if st is not None and st.reason else last_error_line(logs / "plant.log"))
+            else:
+                why = (st.reason if st is not None and st.state == 3 and st.reason else last_error_line(logs / "plant.log"))
+                out.message = f"node 'plant' ended with {signal_name(plant_code)}" + (f": {why}" if why else "")
+            # the recorder closes the bag by itself once the graph is quiet after the final status
+            deadline = time.monotonic() + 30.0
+            while procs["recorder"].poll() is None and time.monotonic() < deadline and not interrupted:
+                time.sleep(0.05)
+        if st is not None:
+            out.sim, out.wall = st.sim_time, st.wall_time
+    finally:
+        progress.close()
+        for name, p in procs.items():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for name, p in procs.items():
+            try:
+                p.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+                out.node_errors.append(f"node '{name}' did not stop on SIGINT and was killed")
+        for f in files.values():
+            f.close()
+        if watcher is not None:
+            watcher.close()
+    if procs.get("recorder") is not None and procs["recorder"].returncode not in (0, None):
+        out.node_errors.append(f"node 'recorder' ended with {signal_name(procs['recorder'].returncode)}: "
+                               f"{last_error_line(logs / 'recorder.log')}")
+    out.wall = out.wall or (time.monotonic() - t0)
+    return out
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="sil", description="Run the heli_ft_control ROS 2 graph (plant, reference, "
+                                 "observer, controller, recorder) and compare the controllers from the bags.")
+    ap.add_argument("--controller", default="ft_do", choices=list(MODES) + ["all"])
+    ap.add_argument("--seed", type=int, default=None, help="run seed (default: the config's)")
+    ap.add_argument("--config", default=None, help="ROS 2 parameter YAML (default: config/scenario.yaml)")
+    ap.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the config's)")
+    ap.add_argument("--out", default="bags", help="output folder (default: bags)")
+    ap.add_argument("--realtime", action="store_true", help="pace the plant by the wall clock")
+    ap.add_argument("--timeout", type=float, default=None, help="wall seconds the plant waits for a command")
+    ap.add_argument("--progress", choices=["auto", "always", "never"], default="auto",
+                    help="progress bar on stderr (auto: when stderr is a terminal)")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    cfg_path = Path(args.config).resolve() if args.config else default_config_path()
+    try:
+        cfg = load_run_config(cfg_path)
+        if args.seed is not None and not (0 <= args.seed < 2**31):
+            raise ConfigError(f"--seed must be in [0, 2^31), got {args.seed}")
+        if args.duration is not None:
+            n = args.duration / cfg.control_period
+            if not args.duration > 0 or abs(n - round(n)) > 1e-6:
+                raise ConfigError(f"--duration {args.duration} must be a positive multiple of the control period "
+                                  f"{cfg.control_period} s")
+        if args.timeout is not None and not args.timeout > 0:
+            raise ConfigError(f"--timeout must be > 0, got {args.timeout}")
+    except ConfigError as exc:
+        print(f"sil: error: {exc}", file=sys.stderr)
+        return 2
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    modes = list(MODES) if args.controller == "all" else [args.controller]
+    seed = args.seed if args.seed is not None else cfg.seed
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    out_root = Path(args.out).resolve()
+    batch = out_root / f"sil-{stamp}-seed{seed}"
+    n = 1
+    while batch.exists():
+        n += 1
+        batch = out_root / f"sil-{stamp}-seed{seed}-{n}"
+    batch.mkdir(parents=True)
+    latest = out_root / "latest"
+    try:
+        if latest.is_symlink() or latest.exists():
+            latest.unlink()
+        latest.symlink_to(batch.name)
+    except OSError:
+        pass
+
+    interrupted: list[bool] = []
+    previous = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, lambda *_: interrupted.append(True))
+    signal.signal(signal.SIGTERM, lambda *_: interrupted.append(True))
+    outcomes: list[RunOutcome] = []
+    try:
+        for mode in modes:
+            user_domain = os.environ.get("ROS_DOMAIN_ID")
+            lease = None if user_domain else lease_domain()
+            domain = int(user_domain) if user_domain else lease.domain_id
+            try:
+                env = graph_environment(domain)
+                print(f"sil: {mode}: seed {seed}, ROS_DOMAIN_ID {domain}, "
+                      f"discovery {env['ROS_AUTOMATIC_DISCOVERY_RANGE']}, bag {batch / mode}", flush=True)
+                oc = run_graph(mode, args, cfg_path, batch, env, domain, interrupted)
+            finally:
+                if lease is not None:
+                    lease.release()
+            outcomes.append(oc)
+            rtf = f", {oc.sim / oc.wall:.2f}x real time" if oc.wall > 0 and oc.sim > 0 else ""
+            print(f"sil: {mode}: {oc.message} ({oc.sim:.2f} s simulated in {oc.wall:.2f} s wall{rtf})", flush=True)
+            for e in oc.node_errors:
+                print(f"sil: {mode}: {e}", flush=True)
+            if interrupted:
+                break
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+    runs, bag_errors = [], []
+    for oc in outcomes:
+        try:
+            runs.append(read_run(oc.folder))
+        except BagError as exc:
+            bag_errors.append(f"{oc.mode}: {exc}")
+    for e in bag_errors:
+        print(f"sil: bag check failed: {e}", file=sys.stderr)
+    if runs:
+        comp = comparison(runs)
+        files = write_tables(comp, batch)
+        print()
+        print(f"Comparison from the bags (seed {seed}; the helicopter parameters are the project's representative "
+              "values, not the paper's lost Table 1):")
+        print(console_table(comp))
+        print(f"\ntables: {', '.join(str(f) for f in files)}")
+    if interrupted:
+        print("sil: interrupted; the bags written so far are closed and readable", file=sys.stderr)
+        return 130
+    failed = [oc for oc in outcomes if oc.status != "finished" or oc.node_errors]
+    if failed or bag_errors:
+        for oc in failed:
+            print(f"sil: FAILED {oc.mode}: {oc.message}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

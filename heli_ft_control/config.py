@@ -95,7 +95,7 @@ SCHEMA: dict[str, list[Param]] = {
         _p("guard_angle", 80.0, "deg", "|roll| or |pitch| beyond this ends the run as diverged", 1.0, 89.9),
         _p("guard_position", 1000.0, "m", "|position| beyond this ends the run as diverged", 1.0, 1e6),
         _p("command_timeout", 10.0, "s", "wall time to wait for a step's command before failing the run", 0.1, 3600.0),
-        _p("start_delay", 0.0, "s", "wall time to wait for subscribers before the first step (0 = until matched)", 0.0, 60.0),
+        _p("start_delay", 0.2, "s", "settle time after every peer reported ready, before the first step", 0.0, 60.0),
         _p("command_range", 10.0, "rad", "a command with |value| beyond this is rejected", 0.0, 1e3),
         _p("wait_for", "reference,observer,controller,recorder", "-",
            "comma-separated nodes whose /heli/ready report the first step waits for"),
@@ -156,40 +156,40 @@ def _flatten(d: dict, prefix: str = "") -> dict[str, Any]:
 
 
 def check_value(p: Param, value: Any, where: str) -> Any:
-    """Coerce and check one value; ConfigError naming ``where``.``p.name`` on failure."""
-    name = f"{where}.{p.name}" if where else p.name
+    """Coerce and check one value; ConfigError naming the parameter (``where`` is a prefix)."""
+    name = p.name
     kind = p.kind
     if kind == "bool":
         if not isinstance(value, bool):
-            raise ConfigError(f"parameter '{name}': expected true/false, got {value!r}")
+            raise ConfigError(f"{where}parameter '{name}': expected true/false, got {value!r}")
         return value
     if kind == "str":
         if not isinstance(value, str):
-            raise ConfigError(f"parameter '{name}': expected a string, got {value!r}")
+            raise ConfigError(f"{where}parameter '{name}': expected a string, got {value!r}")
         if p.choices and value not in p.choices:
-            raise ConfigError(f"parameter '{name}': {value!r} is not one of {list(p.choices)}")
+            raise ConfigError(f"{where}parameter '{name}': {value!r} is not one of {list(p.choices)}")
         return value
     if kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"parameter '{name}': expected an integer, got {value!r}")
+            raise ConfigError(f"{where}parameter '{name}': expected an integer, got {value!r}")
         vals = [value]
     elif kind == "float":
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"parameter '{name}': expected a number, got {value!r}")
+            raise ConfigError(f"{where}parameter '{name}': expected a number, got {value!r}")
         value = float(value)
         vals = [value]
     else:
         if not isinstance(value, (list, tuple)) or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
-            raise ConfigError(f"parameter '{name}': expected a list of {p.length} numbers, got {value!r}")
+            raise ConfigError(f"{where}parameter '{name}': expected a list of {p.length} numbers, got {value!r}")
         if len(value) != p.length:
-            raise ConfigError(f"parameter '{name}': expected {p.length} numbers, got {len(value)}")
+            raise ConfigError(f"{where}parameter '{name}': expected {p.length} numbers, got {len(value)}")
         value = [float(v) for v in value]
         vals = value
     for v in vals:
         if not math.isfinite(v):
-            raise ConfigError(f"parameter '{name}': {v!r} is not finite")
+            raise ConfigError(f"{where}parameter '{name}': {v!r} is not finite")
         if (p.lo is not None and v < p.lo) or (p.hi is not None and v > p.hi):
-            raise ConfigError(f"parameter '{name}': {v!r} outside [{p.lo}, {p.hi}] {p.unit}")
+            raise ConfigError(f"{where}parameter '{name}': {v!r} out of range [{p.lo}, {p.hi}] {p.unit}")
     return value
 
 
@@ -252,7 +252,7 @@ def resolve(sections: dict[str, dict[str, Any]], node: str, where: str = "") -> 
                 if section == COMMON and any(name in SCHEMA_BY_NAME[n] for n in NODES):
                     continue   # a node-specific parameter given for all nodes
                 raise ConfigError(f"{where}unknown parameter '{section}.{name}' for node '{node}'")
-            values[name] = check_value(known[name], value, f"{where}{section}")
+            values[name] = check_value(known[name], value, f"{where}{section}: ")
     return values
 
 

@@ -2,9 +2,10 @@
 
 QoS (documented in docs/GRAPH.md):
 - lockstep data (state, reference, estimate, truth, command, diagnostics): RELIABLE,
-  TRANSIENT_LOCAL, KEEP_LAST(LOCKSTEP_DEPTH). Reliable because every step needs every
-  message; transient-local with a deep history so a subscriber that matches a moment late
-  (the recorder at start-up) still receives the first steps.
+  KEEP_LAST(LOCKSTEP_DEPTH). Reliable because every step needs every message. Publishers
+  offer TRANSIENT_LOCAL and the recorder asks for it, so a recorder that matches a moment
+  late still receives the first steps; the nodes subscribe VOLATILE so that any reliable
+  publisher (a user's tool) matches them.
 - /clock: as ROS 2 expects it (rosgraph_msgs/Clock, KEEP_LAST(1); the plant offers
   RELIABLE, which also serves the BEST_EFFORT subscription of rclpy's TimeSource).
 - /heli/status and /heli/ready: RELIABLE, TRANSIENT_LOCAL (latched) life-cycle reports.

@@ -7,6 +7,7 @@ from typing import Any, Callable
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -19,6 +20,10 @@ from ..errors import ConfigError
 
 LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
                           reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Subscriptions of the nodes: volatile, so any reliable publisher matches (a user's tool
+# included); the publishers above offer transient-local for the recorder's late joins.
+LOCKSTEP_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
+                              reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
@@ -48,14 +53,17 @@ class HeliNode(Node):
             elif p.kind == "float_list":
                 desc.additional_constraints = f"{p.length} numbers in [{p.lo}, {p.hi}]"
             declared.add(p.name)
-            raw = self.declare_parameter(p.name, p.default, desc).value
+            try:
+                raw = self.declare_parameter(p.name, p.default, desc).value
+            except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
+                raise ConfigError(f"parameter '{p.name}': {exc}") from None
             from ..config import check_value
-            values[p.name] = check_value(p, list(raw) if isinstance(raw, (list, tuple)) or hasattr(raw, "tolist") else raw, name)
+            values[p.name] = check_value(p, list(raw) if isinstance(raw, (list, tuple)) or hasattr(raw, "tolist") else raw, "")
         unknown = [k for k in self._parameter_overrides if k not in declared and k not in ROS_BUILTIN
                    and not k.startswith("qos_overrides.")]
         if unknown:
             raise ConfigError(f"unknown parameter(s) for node '{name}': {', '.join(sorted(unknown))}")
-        common_check(values, f"{name}: ")
+        common_check(values)
         return values
 
     @property
@@ -114,7 +122,7 @@ def run_node(factory: Callable[[], HeliNode], name: str, args: list[str] | None 
         try:
             node = factory()
         except ConfigError as exc:
-            print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
+            print(f"{name}: error: {exc}; not started", file=sys.stderr, flush=True)
             return 2
         executor = make_executor()
         executor.add_node(node)

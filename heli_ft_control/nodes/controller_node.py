@@ -16,7 +16,7 @@ from heli_sim.errors import Diverged
 from .. import topics
 from ..config import controller_config_from, model_from
 from ..controllers import MODE_CODES, TrackingController
-from .common import LOCKSTEP_QOS, HeliNode, finite, run_node
+from .common import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, finite, run_node
 from .conversions import (command_to_msg, diagnostics_to_msg, estimate_from_msg, estimate_values,
                           reference_from_msg, reference_values, state_from_msg, state_values)
 
@@ -33,9 +33,9 @@ class ControllerNode(HeliNode):
         self.tripped = False
         self.cmd_pub = self.create_publisher(ActuatorCommand, topics.COMMAND, LOCKSTEP_QOS)
         self.diag_pub = self.create_publisher(ControllerDiagnostics, topics.DIAGNOSTICS, LOCKSTEP_QOS)
-        self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_QOS)
-        self.create_subscription(TrajectoryReference, topics.REFERENCE, self.on_ref, LOCKSTEP_QOS)
-        self.create_subscription(DisturbanceEstimate, topics.ESTIMATE, self.on_est, LOCKSTEP_QOS)
+        self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS)
+        self.create_subscription(TrajectoryReference, topics.REFERENCE, self.on_ref, LOCKSTEP_SUB_QOS)
+        self.create_subscription(DisturbanceEstimate, topics.ESTIMATE, self.on_est, LOCKSTEP_SUB_QOS)
         self._ready_timer = self.wall_timer(0.05, self._check_ready)
 
     def _check_ready(self) -> None:

@@ -13,7 +13,7 @@ from heli_msgs.msg import ActuatorCommand, DisturbanceEstimate, HeliState
 from .. import topics
 from ..config import model_from, observer_config_from
 from ..observer import DisturbanceObserver
-from .common import LOCKSTEP_QOS, HeliNode, finite, run_node
+from .common import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, finite, run_node
 from .conversions import command_from_msg, estimate_to_msg, state_from_msg, state_values
 
 
@@ -27,8 +27,8 @@ class ObserverNode(HeliNode):
         self.last_cmd = (0.0, 0.0, 0.0, 0.0)
         self.next_k = 0
         self.pub = self.create_publisher(DisturbanceEstimate, topics.ESTIMATE, LOCKSTEP_QOS)
-        self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_QOS)
-        self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_QOS)
+        self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS)
+        self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_SUB_QOS)
         self._ready_timer = self.wall_timer(0.05, self._check_ready)
 
     def _check_ready(self) -> None:

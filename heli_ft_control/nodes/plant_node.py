@@ -24,7 +24,7 @@ from heli_sim.plant import Plant
 
 from .. import topics
 from ..config import plant_config_from
-from .common import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, HeliNode, finite, run_node
+from .common import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, finite, run_node
 from .conversions import command_from_msg, estimate_to_msg, state_to_msg
 
 EXIT_DIVERGED = 3
@@ -45,8 +45,8 @@ class PlantNode(HeliNode):
         self.state_pub = self.create_publisher(HeliState, topics.STATE, LOCKSTEP_QOS)
         self.truth_pub = self.create_publisher(DisturbanceEstimate, topics.TRUTH, LOCKSTEP_QOS)
         self.status_pub = self.create_publisher(RunStatus, topics.STATUS, LATCHED_QOS)
-        self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_QOS)
-        self.create_subscription(ControllerDiagnostics, topics.DIAGNOSTICS, self.on_diag, LOCKSTEP_QOS)
+        self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_SUB_QOS)
+        self.create_subscription(ControllerDiagnostics, topics.DIAGNOSTICS, self.on_diag, LOCKSTEP_SUB_QOS)
         self.create_subscription(String, topics.READY, self.on_ready, LATCHED_QOS)
         self.ready: set[str] = set()
         self.cmds: dict[int, tuple] = {}
@@ -111,7 +111,10 @@ class PlantNode(HeliNode):
         deadline = time.monotonic() + self.timeout
         delay = self.values["start_delay"]
         while rclpy.ok():
-            have = all(p in self.ready for p in self.peers) and self.state_pub.get_subscription_count() >= 1
+            state_readers = len([p for p in self.peers if p in ("reference", "observer", "controller", "recorder")])
+            have = (all(p in self.ready for p in self.peers)
+                    and self.state_pub.get_subscription_count() >= state_readers
+                    and ("recorder" not in self.peers or self.truth_pub.get_subscription_count() >= 1))
             if have and delay <= 0:
                 return True
             if have:

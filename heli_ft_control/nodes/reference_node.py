@@ -13,8 +13,8 @@ from heli_msgs.msg import HeliState, TrajectoryReference
 from .. import topics
 from ..config import reference_config_from
 from ..reference import Reference
-from .common import LOCKSTEP_QOS, HeliNode, run_node
-from .conversions import reference_to_msg
+from .common import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, finite, run_node
+from .conversions import reference_to_msg, state_values
 
 
 class ReferenceNode(HeliNode):
@@ -24,7 +24,7 @@ class ReferenceNode(HeliNode):
         self.n_steps = int(round(self.values["duration"] / self.dt))
         self.next_k = 0
         self.pub = self.create_publisher(TrajectoryReference, topics.REFERENCE, LOCKSTEP_QOS)
-        self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_QOS)
+        self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS)
         self._ready_timer = self.wall_timer(0.05, self._check_ready)
 
     def _check_ready(self) -> None:
@@ -41,6 +41,9 @@ class ReferenceNode(HeliNode):
             self.next_k += 1
 
     def on_state(self, msg: HeliState) -> None:
+        if not finite(state_values(msg)):
+            self.reject(f"state of step {msg.step}: not finite")
+            return
         self.publish_upto(int(msg.step) + 1)
 
 

@@ -15,6 +15,8 @@ CONSOLE_SCRIPTS = {
     "controller": "heli_ft_control.nodes.controller_node:main",
     "recorder": "heli_ft_control.nodes.recorder_node:main",
     "sil": "heli_ft_control.sil:main",
+    "evaluate": "heli_ft_control.evaluate:main",
+    "replay": "heli_ft_control.replay:main",
 }
 
 setup(

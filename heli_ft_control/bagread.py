@@ -68,19 +68,41 @@ def _mcap_metadata(path: Path) -> dict[str, dict[str, str]]:
     return out
 
 
+def _to_dict(msg) -> dict:
+    """A rosbags-deserialized message as the flat dict fastcdr.decode gives."""
+    out = {}
+    for name in msg.__dataclass_fields__:
+        if name.startswith("__") or name.isupper():
+            continue
+        v = getattr(msg, name)
+        if hasattr(v, "sec") and hasattr(v, "nanosec"):
+            out[name] = v.sec * 1_000_000_000 + v.nanosec
+        elif hasattr(v, "stamp"):
+            out[name] = v.stamp.sec * 1_000_000_000 + v.stamp.nanosec
+            out[name + ".frame_id"] = v.frame_id
+        elif hasattr(v, "tolist"):
+            out[name] = tuple(v.tolist())
+        else:
+            out[name] = v
+    return out
+
+
 def _vec(msgs, name):
-    return np.array([np.asarray(getattr(m, name), dtype=float) for m in msgs]) if msgs else np.zeros((0, 3))
+    return np.array([m[name] for m in msgs], dtype=float) if msgs else np.zeros((0, 3))
 
 
-def read_run(path: str | Path, control_period: float | None = None) -> RunData:
+def read_run(path: str | Path, control_period: float | None = None, topics_wanted=None) -> RunData:
     """Load one run. Raises BagError saying what is missing when the bag is not a run bag."""
     from rosbags.highlevel import AnyReader
-    from rosbags.rosbag2.errors import ReaderError as Rosbag2Error
+
+    from .fastcdr import Decoder, plan_for
 
     path = _resolve(Path(path))
     meta_all = _mcap_metadata(path)
     meta = meta_all.get("heli_ft_control", {})
-    msgs: dict[str, list] = {t: [] for t in topics.RECORDED}
+    wanted = [t for t in topics.RECORDED if t != topics.CLOCK] if topics_wanted is None else list(topics_wanted)
+    msgs: dict[str, list] = {t: [] for t in wanted}
+    counts: dict[str, int] = {}
     try:
         with AnyReader([path]) as reader:
             have = {c.topic for c in reader.connections}
@@ -88,12 +110,18 @@ def read_run(path: str | Path, control_period: float | None = None) -> RunData:
             if missing:
                 raise BagError(f"{path}: not a heli_ft_control run bag: topic(s) {', '.join(missing)} missing "
                                f"(it has {', '.join(sorted(have)) or 'no topics'})")
+            for c in reader.connections:
+                counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
             conns = [c for c in reader.connections if c.topic in msgs]
+            plans = {c.id: plan_for(c.msgdef.data) if c.msgdef.data else None for c in conns}
+            decoders = {cid: Decoder(p) for cid, p in plans.items() if p is not None}
             for con, _, raw in reader.messages(connections=conns):
-                msgs[con.topic].append(reader.deserialize(raw, con.msgtype))
+                dec = decoders.get(con.id)
+                msgs[con.topic].append(dec(raw) if dec is not None
+                                       else _to_dict(reader.deserialize(raw, con.msgtype)))
     except BagError:
         raise
-    except (Rosbag2Error, Exception) as exc:  # noqa: BLE001 - rosbags raises several types
+    except Exception as exc:  # noqa: BLE001 - rosbags and mcap raise several types for broken files
         raise BagError(f"{path}: cannot read the bag: {type(exc).__name__}: {exc}") from None
     dt = control_period or (float(meta["control_period"]) if "control_period" in meta else None)
     states = msgs[topics.STATE]
@@ -102,47 +130,39 @@ def read_run(path: str | Path, control_period: float | None = None) -> RunData:
     if dt is None:
         if len(states) > 1:
             s0, s1 = states[0], states[1]
-            ns = lambda m: m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec  # noqa: E731
-            dt = (ns(s1) - ns(s0)) / 1e9 / max(1, s1.step - s0.step)
+            dt = (s1["header"] - s0["header"]) / 1e9 / max(1, s1["step"] - s0["step"])
         else:
             raise BagError(f"{path}: no control_period in the bag's metadata and too few states to infer it")
     dt_ns = int(round(dt * 1e9))
-
-    def kof(stamp) -> int:
-        return int(round((stamp.sec * 1_000_000_000 + stamp.nanosec) / dt_ns))
-
-    step = np.array([int(m.step) for m in states], dtype=np.int64)
+    step = np.array([int(m["step"]) for m in states], dtype=np.int64)
     t = step * dt
-    ref_by_k = {kof(m.header.stamp): np.asarray(m.position, dtype=float) for m in msgs[topics.REFERENCE]}
-    reference = np.array([ref_by_k.get(int(k), np.full(3, np.nan)) for k in step])
+    ref_by_k = {int(round(m["header"] / dt_ns)): m["position"] for m in msgs.get(topics.REFERENCE, [])}
+    reference = np.array([ref_by_k.get(int(k), (np.nan,) * 3) for k in step], dtype=float)
     run = RunData(path=path, meta=meta, control_period=dt, mode=meta.get("controller_mode", ""),
                   seed=int(meta["seed"]) if meta.get("seed", "").isdigit() else None,
                   t=t, step=step, position=_vec(states, "position"), velocity=_vec(states, "velocity"),
                   euler=_vec(states, "euler"), omega=_vec(states, "angular_velocity"), reference=reference,
-                  counts={k: len(v) for k, v in msgs.items()})
+                  counts=counts)
     for topic, fields in ((topics.ESTIMATE, ("force", "force_rate", "force_accel", "moment", "moment_rate", "moment_accel")),
                           (topics.TRUTH, ("force", "force_rate", "force_accel", "moment", "moment_rate", "moment_accel", "wind")),
                           (topics.COMMAND, ("collective", "longitudinal", "lateral", "pedal")),
                           (topics.DIAGNOSTICS, ("thrust", "saturated", "guard_tripped", "transition_moment", "rejected_inputs"))):
-        ms = msgs[topic]
+        ms = msgs.get(topic)
         if not ms:
             continue
-        d = {"t": np.array([kof(m.header.stamp) for m in ms], dtype=float) * dt}
+        d = {"t": np.array([round(m["header"] / dt_ns) for m in ms], dtype=float) * dt}
         for f in fields:
-            d[f] = np.array([np.asarray(getattr(m, f), dtype=float) for m in ms])
+            d[f] = np.array([m[f] for m in ms], dtype=float)
         run.series[topic] = d
-    if msgs[topics.STATUS]:
+    if msgs.get(topics.STATUS):
         last = msgs[topics.STATUS][-1]
-        run.status = RUN_STATES.get(int(last.state), "unknown")
-        run.status_reason = last.reason
-        run.status_sim_time = float(last.sim_time)
-        run.rejected_commands = int(last.rejected_commands)
-        run.late_commands = int(last.late_commands)
-    if mode := run.mode:
-        run.mode = mode
-    elif topics.DIAGNOSTICS in run.series:
-        modes = {0: "ft_do", 1: "ft", 2: "bs"}
-        run.mode = modes.get(int(msgs[topics.DIAGNOSTICS][0].mode), "")
+        run.status = RUN_STATES.get(int(last["state"]), "unknown")
+        run.status_reason = last["reason"]
+        run.status_sim_time = float(last["sim_time"])
+        run.rejected_commands = int(last["rejected_commands"])
+        run.late_commands = int(last["late_commands"])
+    if not run.mode and msgs.get(topics.DIAGNOSTICS):
+        run.mode = {0: "ft_do", 1: "ft", 2: "bs"}.get(int(msgs[topics.DIAGNOSTICS][0]["mode"]), "")
     return run
 
 

@@ -92,7 +92,7 @@ SCHEMA: dict[str, list[Param]] = {
         _p("wind.rho", 0.5, "-", "noise gain", 0.0, 100.0),
         _p("wind.sigma", 3.6576, "m/s", "std of the white noise q_w per component", 0.0, 100.0),
         _p("wind.noise_period", 0.1, "s", "hold time of each noise sample; must be a multiple of integration_step", 1e-4, 10.0),
-        _p("guard_angle", 80.0, "deg", "|roll| or |pitch| beyond this ends the run as diverged", 1.0, 89.9),
+        _p("guard_angle", 85.0, "deg", "|roll| or |pitch| beyond this ends the run as diverged", 1.0, 89.9),
         _p("guard_position", 1000.0, "m", "|position| beyond this ends the run as diverged", 1.0, 1e6),
         _p("command_timeout", 10.0, "s", "wall time to wait for a step's command before failing the run", 0.1, 3600.0),
         _p("start_delay", 0.2, "s", "settle time after every peer reported ready, before the first step", 0.0, 60.0),
@@ -121,9 +121,12 @@ SCHEMA: dict[str, list[Param]] = {
         _p("k", [2.0, 5.0, 20.0, 50.0], "-", "BS position gains k_1..k_4", 1e-6, 1e6),
         _p("k_yaw", [20.0, 50.0], "-", "BS yaw gains", 1e-6, 1e6),
         _p("tau_exp", -2.0 / 31.0, "-", "FT power increment tau (r_{k+1} = r_k + tau)", -0.2499, 0.0),
-        _p("guard_angle", 80.0, "deg", "attitude limit of the input mapping (Assumption 2)", 1.0, 89.9),
+        _p("guard_angle", 85.0, "deg", "attitude limit of the input mapping (Assumption 2)", 1.0, 89.9),
         _p("thrust_min", 1.0, "N", "T_m at or below this ends the run as diverged", 0.0, 1e4),
         _p("command_limit", [10.0, 10.0, 10.0, 10.0], "rad", "clip of [col, lon, lat, ped]", 1e-6, 1e3),
+        _p("estimate_limit", [1e6, 1e6, 1e6, 1e6], "mixed",
+           "FT+DO: clip of the fed-forward |dF| m/s^2, |dF'| m/s^3, |dF''| m/s^4, |dM| rad/s^2", 1e-6, 1e9),
+        _p("feedforward_order", 2, "-", "FT+DO: derivatives of dF fed forward (0, 1, 2)", 0, 2),
     ],
     "recorder": [
         _p("output_dir", "bags", "-", "folder the run folder is created in"),
@@ -344,7 +347,8 @@ def observer_config_from(v: dict[str, Any]) -> ObserverConfig:
 def controller_config_from(v: dict[str, Any]) -> ControllerConfig:
     return ControllerConfig(mode=v["mode"], beta=tuple(v["beta"]), beta_yaw=tuple(v["beta_yaw"]), k=tuple(v["k"]),
                             k_yaw=tuple(v["k_yaw"]), tau_exp=v["tau_exp"], guard_angle=math.radians(v["guard_angle"]),
-                            thrust_min=v["thrust_min"], command_limit=tuple(v["command_limit"]))
+                            thrust_min=v["thrust_min"], command_limit=tuple(v["command_limit"]),
+                            estimate_limit=tuple(v["estimate_limit"]), feedforward_order=v["feedforward_order"])
 
 
 def run_config_from_sections(sections: dict[str, dict[str, Any]], source: str = "<defaults>") -> RunConfig:

@@ -39,9 +39,12 @@ class ControllerConfig:
     k: tuple[float, float, float, float] = (2.0, 5.0, 20.0, 50.0)      # BS position gains
     k_yaw: tuple[float, float] = (20.0, 50.0)                         # BS yaw gains
     tau_exp: float = -2.0 / 31.0        # tau of r_{k+1} = r_k + tau, in (-1/4, 0)
-    guard_angle: float = math.radians(80.0)   # |phi|, |theta| limit of the mapping [rad]
+    guard_angle: float = math.radians(85.0)   # |phi|, |theta| limit of the mapping [rad]
     thrust_min: float = 1.0             # T_m below this ends the run [N]
     command_limit: tuple[float, float, float, float] = (10.0, 10.0, 10.0, 10.0)  # |u| clip [rad]
+    # FT+DO: clip of the fed-forward estimates |dF|, |dF'|, |dF''| [m/s^2, m/s^3, m/s^4], |dM| [rad/s^2]
+    estimate_limit: tuple[float, float, float, float] = (1e6, 1e6, 1e6, 1e6)
+    feedforward_order: int = 2          # FT+DO: derivatives of dF fed forward (0, 1 or 2)
 
 
 @dataclass
@@ -125,7 +128,12 @@ class TrackingController:
 
         use_do = cfg.mode == "ft_do" and est is not None
         if use_do:
-            zF, zFd, zFdd, zM = est.force.tolist(), est.force_rate.tolist(), est.force_accel.tolist(), est.moment.tolist()
+            lf, lfd, lfdd, lm = cfg.estimate_limit
+            order = cfg.feedforward_order
+            zF = [min(lf, max(-lf, v)) for v in est.force.tolist()]
+            zFd = [min(lfd, max(-lfd, v)) for v in est.force_rate.tolist()] if order >= 1 else [0.0] * 3
+            zFdd = [min(lfdd, max(-lfdd, v)) for v in est.force_accel.tolist()] if order >= 2 else [0.0] * 3
+            zM = [min(lm, max(-lm, v)) for v in est.moment.tolist()]
             a1, a2 = T * zM[1], -T * zM[0]
             zMP = [-(R[i][0] * a1 + R[i][1] * a2) / m for i in range(3)]
         else:

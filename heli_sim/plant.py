@@ -35,7 +35,7 @@ class PlantConfig:
     servo_lag: float = 0.1                  # tau_f [s]; 0 = no lag (u_bar = u)
     uncertainty: float = 0.5                # entries of Delta ~ U(-a, a) [-]; 0 = none
     wind: WindConfig = field(default_factory=WindConfig)
-    guard_angle: float = math.radians(80.0)  # |phi| or |theta| beyond this ends the run [rad]
+    guard_angle: float = math.radians(85.0)  # |phi| or |theta| beyond this ends the run [rad]
     guard_position: float = 1000.0          # |P| beyond this ends the run [m]
 
 

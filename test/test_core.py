@@ -291,7 +291,7 @@ def test_guard_ends_run_instead_of_nan():
     from heli_sim.errors import Diverged
     model = HeliModel()
     ctrl = TrackingController(model, ControllerConfig())
-    st = dict(position=np.zeros(3), velocity=np.zeros(3), euler=np.array([math.radians(85), 0.0, 0.0]),
+    st = dict(position=np.zeros(3), velocity=np.zeros(3), euler=np.array([math.radians(87), 0.0, 0.0]),
               omega=np.zeros(3))
     with pytest.raises(Diverged) as info:
         ctrl.compute(1.5, **st, ref=Reference().sample(1.5), est=None, dt=0.005)

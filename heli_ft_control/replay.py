@@ -1,0 +1,299 @@
+"""``replay BAG``: republish a bag's topics with their recorded timing, /clock from bag time.
+
+replay BAG [--rate R] [--loop] [--start-offset S] [--topics T ...] [--remap FROM:=TO ...]
+           [--no-clock] [--wait-for-subscribers] [--delay S]
+replay BAG --observer-eval [--params-file F] [--out DIR]
+
+Like ``ros2 bag play``: messages go out as the recorded CDR bytes, paced by their log times
+divided by ``--rate``; /clock is published from bag time (the recorded /clock is not
+replayed twice), so ``use_sim_time`` nodes follow the bag.
+
+``--observer-eval`` feeds the recorded /heli/state and /heli/actuator_cmd, step by step, into
+a fresh ``observer`` node (the bag's own parameters, or ``--params-file``), records its
+estimates with the recorded state, commands, reference and truth into a new bag, and
+reports how the new estimates differ from the recorded ones.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from . import topics
+from .bagwriter import BagWriter, header_stamp_ns
+from .errors import BagError
+
+
+def _msg_class(ros_type: str):
+    pkg, _, name = ros_type.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+def read_raw(path: Path, wanted: set[str] | None = None):
+    """[(topic, log_time_ns, raw, ros_type)] in log-time order, and {topic: (type, msgdef)}."""
+    from rosbags.highlevel import AnyReader
+    out, info = [], {}
+    try:
+        with AnyReader([path]) as reader:
+            conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+            for c in conns:
+                info[c.topic] = (c.msgtype, c.msgdef.data)
+            for con, ts, raw in reader.messages(connections=conns):
+                out.append((con.topic, ts, bytes(raw), con.msgtype))
+    except Exception as exc:  # noqa: BLE001
+        raise BagError(f"{path}: cannot read the bag: {type(exc).__name__}: {exc}") from None
+    return out, info
+
+
+def parse_remaps(items: list[str]) -> dict[str, str]:
+    out = {}
+    for item in items:
+        if ":=" not in item:
+            raise SystemExit(f"replay: error: --remap expects FROM:=TO, got {item!r}")
+        a, b = item.split(":=", 1)
+        out[a] = b
+    return out
+
+
+def play(args) -> int:
+    import rclpy
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.duration import Duration
+    from rosgraph_msgs.msg import Clock
+
+    from .nodes.common import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS
+
+    path = Path(args.bag)
+    wanted = set(args.topics) if args.topics else None
+    msgs, info = read_raw(path, wanted)
+    if wanted:
+        missing = wanted - set(info)
+        if missing:
+            print(f"replay: error: {path}: no topic(s) {', '.join(sorted(missing))} in the bag "
+                  f"(it has {', '.join(sorted(info))})", file=sys.stderr)
+            return 2
+    publish_clock = not args.no_clock
+    msgs = [m for m in msgs if not (publish_clock and m[0] == topics.CLOCK)]
+    if not msgs:
+        print(f"replay: error: {path}: nothing to replay", file=sys.stderr)
+        return 2
+    t_first = msgs[0][1]
+    start_ns = t_first + int(args.start_offset * 1e9)
+    msgs = [m for m in msgs if m[1] >= start_ns]
+    remap = parse_remaps(args.remap)
+    rclpy.init()
+    node = rclpy.create_node("replay")
+    pubs = {}
+    try:
+        for topic, (ros_type, _) in info.items():
+            if publish_clock and topic == topics.CLOCK:
+                continue
+            qos = (LOCKSTEP_QOS if topic in topics.RECORDED and topic not in (topics.CLOCK, topics.STATUS)
+                   else LATCHED_QOS if topic == topics.STATUS
+                   else QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                   durability=DurabilityPolicy.VOLATILE))
+            try:
+                pubs[topic] = node.create_publisher(_msg_class(ros_type), remap.get(topic, topic), qos)
+            except (ImportError, AttributeError):
+                node.get_logger().warning(f"type {ros_type} of {topic} is not installed; not replayed")
+        clock_pub = node.create_publisher(Clock, remap.get(topics.CLOCK, topics.CLOCK), CLOCK_QOS) if publish_clock else None
+        if args.wait_for_subscribers:
+            deadline = time.monotonic() + 30.0
+            while any(p.get_subscription_count() == 0 for p in pubs.values()) and time.monotonic() < deadline:
+                rclpy.spin_once(node, timeout_sec=0.05)
+        end = time.monotonic() + args.delay
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.02)
+        sent = 0
+        while True:
+            wall0 = time.monotonic()
+            last_clock = None
+            for topic, ts, raw, _ in msgs:
+                if topic not in pubs:
+                    continue
+                due = wall0 + (ts - start_ns) / 1e9 / args.rate
+                while True:
+                    now = time.monotonic()
+                    if now >= due:
+                        break
+                    time.sleep(min(due - now, 0.01))
+                if clock_pub is not None and ts != last_clock:
+                    c = Clock()
+                    c.clock.sec, c.clock.nanosec = divmod(ts, 1_000_000_000)
+                    clock_pub.publish(c)
+                    last_clock = ts
+                pubs[topic].publish(raw)
+                sent += 1
+            if not args.loop:
+                break
+        for p in pubs.values():
+            p.wait_for_all_acked(Duration(seconds=5.0))
+        print(f"replay: {sent} messages from {path} on {len(pubs)} topic(s)"
+              + (" with /clock" if clock_pub else ""), flush=True)
+        return 0
+    except KeyboardInterrupt:
+        return 130
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def observer_eval(args) -> int:
+    import rclpy
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from .bagread import _mcap_metadata
+    from .domain import graph_environment, lease_domain
+    from .nodes.common import LATCHED_QOS, LOCKSTEP_QOS
+    from .sil import executable
+
+    src = Path(args.bag).resolve()
+    keep = {topics.STATE, topics.COMMAND, topics.TRUTH, topics.REFERENCE, topics.STATUS, topics.ESTIMATE}
+    msgs, info = read_raw(src, keep)
+    for needed in (topics.STATE, topics.COMMAND):
+        if needed not in info:
+            print(f"replay: error: {src}: --observer-eval needs topic {needed}, which the bag does not have",
+                  file=sys.stderr)
+            return 2
+    meta = _mcap_metadata(src).get("heli_ft_control", {})
+    tmp = tempfile.TemporaryDirectory(prefix="heli-observer-eval-")
+    if args.params_file:
+        params = Path(args.params_file).resolve()
+    elif meta.get("config_yaml"):
+        params = Path(tmp.name) / "params.yaml"
+        params.write_text(meta["config_yaml"])
+    else:
+        print(f"replay: error: {src} does not embed its parameters; give --params-file", file=sys.stderr)
+        return 2
+    from .config import ConfigError, load_run_config
+    try:
+        cfg = load_run_config(params)
+    except ConfigError as exc:
+        print(f"replay: error: {exc}", file=sys.stderr)
+        return 2
+    dt_ns = int(round(cfg.control_period * 1e9))
+    states = [(ts, raw) for topic, ts, raw, _ in msgs if topic == topics.STATE]
+    cmds = {int(round(header_stamp_ns(raw) / dt_ns)): raw for topic, _, raw, _ in msgs if topic == topics.COMMAND}
+    name = src.name if src.is_dir() else src.stem
+    out_dir = Path(args.out).resolve() if args.out else src.parent
+    folder = out_dir / f"{name}-observer-eval"
+    n = 1
+    while folder.exists():
+        n += 1
+        folder = out_dir / f"{name}-observer-eval-{n}"
+    lease = lease_domain()
+    env = graph_environment(lease.domain_id)
+    log = open(Path(tmp.name) / "observer.log", "w", encoding="utf-8")
+    proc = subprocess.Popen(executable("observer") + ["--ros-args", "--params-file", str(params)], env=env,
+                            stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    from rclpy.context import Context
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=lease.domain_id)
+    node = rclpy.create_node("observer_eval", context=ctx)
+    from rclpy.executors import SingleThreadedExecutor
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    sub_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
+                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+    new_est: dict[int, bytes] = {}
+    ready: set[str] = set()
+    node.create_subscription(_msg_class("heli_msgs/msg/DisturbanceEstimate"), topics.ESTIMATE,
+                             lambda raw: new_est.setdefault(int(round(header_stamp_ns(raw) / dt_ns)), bytes(raw)),
+                             sub_qos, raw=True)
+    node.create_subscription(String, topics.READY, lambda m: ready.add(m.data), LATCHED_QOS)
+    state_pub = node.create_publisher(_msg_class(info[topics.STATE][0]), topics.STATE, LOCKSTEP_QOS)
+    cmd_pub = node.create_publisher(_msg_class(info[topics.COMMAND][0]), topics.COMMAND, LOCKSTEP_QOS)
+    writer = None
+    try:
+        deadline = time.monotonic() + 30.0
+        while "observer" not in ready or state_pub.get_subscription_count() < 1 or cmd_pub.get_subscription_count() < 1:
+            ex.spin_once(timeout_sec=0.05)
+            if proc.poll() is not None:
+                print(f"replay: error: the observer node exited ({proc.returncode}); see its log:\n"
+                      + (Path(tmp.name) / "observer.log").read_text()[-2000:], file=sys.stderr)
+                return 1
+            if time.monotonic() > deadline:
+                print("replay: error: the observer node did not report ready within 30 s", file=sys.stderr)
+                return 1
+        t0 = time.monotonic()
+        for ts, raw in states:
+            k = int(round(header_stamp_ns(raw) / dt_ns))
+            if k > 0 and (k - 1) in cmds:
+                cmd_pub.publish(cmds[k - 1])
+            state_pub.publish(raw)
+            deadline = time.monotonic() + 10.0
+            while k not in new_est:
+                ex.spin_once(timeout_sec=0.05)
+                if time.monotonic() > deadline:
+                    print(f"replay: error: no estimate for step {k} from the observer within 10 s", file=sys.stderr)
+                    return 1
+        wall = time.monotonic() - t0
+        writer = BagWriter(folder)
+        for topic, (ros_type, msgdef) in info.items():
+            writer.add_topic(topic, ros_type, msgdef)
+        for topic, ts, raw, _ in msgs:
+            if topic != topics.ESTIMATE:
+                writer.write(topic, raw, ts)
+        for k in sorted(new_est):
+            writer.write(topics.ESTIMATE, new_est[k], header_stamp_ns(new_est[k]))
+        writer.add_metadata("heli_ft_control", {**meta, "observer_eval_of": str(src),
+                                                "config_yaml": params.read_text(), "config_file": str(params)})
+        writer.custom.update({"observer_eval_of": str(src)})
+        writer.close()
+        old = {int(round(header_stamp_ns(raw) / dt_ns)): raw for topic, _, raw, _ in msgs if topic == topics.ESTIMATE}
+        same = sum(1 for k, raw in new_est.items() if old.get(k) == raw)
+        print(f"replay: observer re-evaluated on {len(states)} recorded steps in {wall:.2f} s; "
+              f"{same} of {len(new_est)} estimates identical to the recorded ones", flush=True)
+        print(f"replay: new bag {folder}; compare with: evaluate {src} {folder}", flush=True)
+        return 0
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        log.close()
+        lease.release()
+        tmp.cleanup()
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="replay", description="Replay a bag with its recorded timing and /clock, "
+                                 "or re-run the observer on its recorded data (--observer-eval).")
+    ap.add_argument("bag", help="run folder (rosbag2 MCAP) or .mcap file")
+    ap.add_argument("--rate", type=float, default=1.0, help="playback rate factor (default 1.0)")
+    ap.add_argument("--loop", action="store_true", help="play again and again")
+    ap.add_argument("--start-offset", type=float, default=0.0, help="skip the first S seconds of bag time")
+    ap.add_argument("--topics", nargs="+", default=None, help="replay only these topics")
+    ap.add_argument("--remap", nargs="+", default=[], metavar="FROM:=TO", help="publish FROM on TO")
+    ap.add_argument("--no-clock", action="store_true", help="do not publish /clock")
+    ap.add_argument("--wait-for-subscribers", action="store_true",
+                    help="start once every replayed topic has a subscriber (30 s at most)")
+    ap.add_argument("--delay", type=float, default=0.5, help="wall seconds to wait before the first message")
+    ap.add_argument("--observer-eval", action="store_true", help="re-run the observer on the recorded data")
+    ap.add_argument("--params-file", default=None, help="--observer-eval: observer parameters (default: the bag's)")
+    ap.add_argument("--out", default=None, help="--observer-eval: folder for the new bag (default: beside BAG)")
+    args = ap.parse_args(argv)
+    if not args.rate > 0:
+        ap.error(f"--rate must be > 0, got {args.rate}")
+    if args.start_offset < 0:
+        ap.error(f"--start-offset must be >= 0, got {args.start_offset}")
+    import os
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    try:
+        return observer_eval(args) if args.observer_eval else play(args)
+    except BagError as exc:
+        print(f"replay: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

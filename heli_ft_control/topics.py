@@ -8,7 +8,8 @@ QoS (documented in docs/GRAPH.md):
   publisher (a user's tool) matches them.
 - /clock: as ROS 2 expects it (rosgraph_msgs/Clock, KEEP_LAST(1); the plant offers
   RELIABLE, which also serves the BEST_EFFORT subscription of rclpy's TimeSource).
-- /heli/status and /heli/ready: RELIABLE, TRANSIENT_LOCAL (latched) life-cycle reports.
+- /heli/status, /heli/controller/guard and /heli/ready: RELIABLE, TRANSIENT_LOCAL (latched)
+  life-cycle reports (RunStatus, RunStatus, std_msgs/String).
 """
 CLOCK = "/clock"
 STATE = "/heli/state"
@@ -18,6 +19,7 @@ TRUTH = "/heli/disturbance/truth"
 COMMAND = "/heli/actuator_cmd"
 DIAGNOSTICS = "/heli/controller/diagnostics"
 STATUS = "/heli/status"
+GUARD = "/heli/controller/guard"
 READY = "/heli/ready"
 
 LOCKSTEP_DEPTH = 1000
@@ -32,4 +34,5 @@ RECORDED = {
     COMMAND: "heli_msgs/msg/ActuatorCommand",
     DIAGNOSTICS: "heli_msgs/msg/ControllerDiagnostics",
     STATUS: "heli_msgs/msg/RunStatus",
+    GUARD: "heli_msgs/msg/RunStatus",
 }

@@ -69,6 +69,7 @@ class Plant:
         self.s = [0.0] * N_STATE
         self._last_u = (0.0, 0.0, 0.0, 0.0)
         self._prev_truth_rate: NDArray[np.float64] | None = None
+        self._truth_cache = None
         self._truth_accel = np.zeros(12)
 
     # ------------------------------------------------------------------ dynamics
@@ -237,15 +238,18 @@ class Plant:
         return dF, dM, np.concatenate([dF_rate, dM_rate]), np.array([dw1, dw2])
 
     def _update_truth_accel(self, dt: float) -> None:
-        _, _, rate, _ = self._truth_now()
+        now = self._truth_now()
+        rate = now[2]
         if self._prev_truth_rate is not None:
             self._truth_accel = (rate - self._prev_truth_rate) / dt
         self._prev_truth_rate = rate
+        self._truth_cache = (self.t, now)
 
     def truth(self) -> dict[str, NDArray[np.float64]]:
         """Ground truth disturbance (DisturbanceEstimate layout). Second derivatives are a
         backward difference of the analytic first derivative over the last control period."""
-        dF, dM, rate, wind = self._truth_now()
+        cache = getattr(self, "_truth_cache", None)
+        dF, dM, rate, wind = cache[1] if cache is not None and cache[0] == self.t else self._truth_now()
         return {
             "force": dF, "force_rate": rate[0:3], "force_accel": self._truth_accel[0:3].copy(),
             "moment": dM, "moment_rate": rate[3:6], "moment_accel": self._truth_accel[3:6].copy(),

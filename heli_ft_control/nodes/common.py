@@ -100,6 +100,17 @@ class HeliNode(Node):
             self.get_logger().warning(f"rejected {what} (rejected so far: {self.rejected})")
 
 
+def raw_decoder(ros_type: str):
+    """Decode raw CDR of ``ros_type`` into a flat dict (fastcdr): cheaper than rclpy's
+    deserialization into message objects on the per-step hot path."""
+    from ..fastcdr import Decoder, plan_for
+    from ..msgdefs import full_msgdef
+    plan = plan_for(full_msgdef(ros_type))
+    if plan is None:
+        raise RuntimeError(f"{ros_type} is not a flat message")
+    return Decoder(plan)
+
+
 def finite(values) -> bool:
     return all(math.isfinite(float(v)) for v in values)
 

@@ -2,13 +2,14 @@
 
 Step k uses state_k, ref_k and (ft_do only) estimate_k, matched by stamp, in step order.
 A guard that fires (attitude, thrust) publishes diagnostics with guard_tripped and the
-reason, and no command: the plant ends the run as diverged.
+reason, a RunStatus DIVERGED on /heli/controller/guard, and no command: the plant ends
+the run as diverged.
 """
 from __future__ import annotations
 
 import sys
 
-from heli_msgs.msg import (ActuatorCommand, ControllerDiagnostics, DisturbanceEstimate, HeliState,
+from heli_msgs.msg import (ActuatorCommand, ControllerDiagnostics, DisturbanceEstimate, HeliState, RunStatus,
                            TrajectoryReference)
 
 from heli_sim.errors import Diverged
@@ -16,9 +17,9 @@ from heli_sim.errors import Diverged
 from .. import topics
 from ..config import controller_config_from, model_from
 from ..controllers import MODE_CODES, TrackingController
-from .common import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, finite, run_node
-from .conversions import (command_to_msg, diagnostics_to_msg, estimate_from_msg, estimate_values,
-                          reference_from_msg, reference_values, state_from_msg, state_values)
+from .common import LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, finite, raw_decoder, run_node
+from .conversions import (command_to_msg, diagnostics_to_msg, estimate_from_dict, estimate_values,
+                          reference_from_dict, reference_values, state_from_dict, state_values)
 
 
 class ControllerNode(HeliNode):
@@ -33,9 +34,13 @@ class ControllerNode(HeliNode):
         self.tripped = False
         self.cmd_pub = self.create_publisher(ActuatorCommand, topics.COMMAND, LOCKSTEP_QOS)
         self.diag_pub = self.create_publisher(ControllerDiagnostics, topics.DIAGNOSTICS, LOCKSTEP_QOS)
-        self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS)
-        self.create_subscription(TrajectoryReference, topics.REFERENCE, self.on_ref, LOCKSTEP_SUB_QOS)
-        self.create_subscription(DisturbanceEstimate, topics.ESTIMATE, self.on_est, LOCKSTEP_SUB_QOS)
+        self.guard_pub = self.create_publisher(RunStatus, topics.GUARD, LATCHED_QOS)
+        self.decode_state = raw_decoder("heli_msgs/msg/HeliState")
+        self.decode_ref = raw_decoder("heli_msgs/msg/TrajectoryReference")
+        self.decode_est = raw_decoder("heli_msgs/msg/DisturbanceEstimate")
+        self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
+        self.create_subscription(TrajectoryReference, topics.REFERENCE, self.on_ref, LOCKSTEP_SUB_QOS, raw=True)
+        self.create_subscription(DisturbanceEstimate, topics.ESTIMATE, self.on_est, LOCKSTEP_SUB_QOS, raw=True)
         self._ready_timer = self.wall_timer(0.05, self._check_ready)
 
     def _check_ready(self) -> None:
@@ -44,31 +49,34 @@ class ControllerNode(HeliNode):
             self._ready_timer.cancel()
             self.announce_ready()
 
-    def on_state(self, msg: HeliState) -> None:
-        if not finite(state_values(msg)):
-            self.reject(f"state of step {msg.step}: not finite")
+    def on_state(self, raw: bytes) -> None:
+        d = self.decode_state(raw)
+        if not finite(state_values(d)):
+            self.reject(f"state of step {d['step']}: not finite")
             return
-        k = int(msg.step)
+        k = int(d["step"])
         if k >= self.next_k and k not in self.states:
-            self.states[k] = state_from_msg(msg)
+            self.states[k] = state_from_dict(d)
             self.process()
 
-    def on_ref(self, msg: TrajectoryReference) -> None:
-        if not finite(reference_values(msg)):
+    def on_ref(self, raw: bytes) -> None:
+        d = self.decode_ref(raw)
+        if not finite(reference_values(d)):
             self.reject("reference: not finite")
             return
-        k = self.step_of(msg.header.stamp)
+        k = int(round(d["header"] / self.dt_ns))
         if k >= self.next_k:
-            self.refs.setdefault(k, msg)
+            self.refs.setdefault(k, d)
             self.process()
 
-    def on_est(self, msg: DisturbanceEstimate) -> None:
-        if not finite(estimate_values(msg)):
+    def on_est(self, raw: bytes) -> None:
+        d = self.decode_est(raw)
+        if not finite(estimate_values(d)):
             self.reject("disturbance estimate: not finite")
             return
-        k = self.step_of(msg.header.stamp)
+        k = int(round(d["header"] / self.dt_ns))
         if k >= self.next_k:
-            self.ests.setdefault(k, msg)
+            self.ests.setdefault(k, d)
             self.process()
 
     def process(self) -> None:
@@ -78,9 +86,9 @@ class ControllerNode(HeliNode):
             k = self.next_k
             t = k * self.dt
             s = self.states.pop(k)
-            ref = reference_from_msg(self.refs.pop(k), t)
-            est_msg = self.ests.pop(k, None)
-            est = estimate_from_msg(est_msg) if (need_est and est_msg is not None) else None
+            ref = reference_from_dict(self.refs.pop(k), t)
+            est_d = self.ests.pop(k, None)
+            est = estimate_from_dict(est_d) if (need_est and est_d is not None) else None
             diag = ControllerDiagnostics()
             self.stamp_of(k, diag.header.stamp)
             diag.mode = MODE_CODES[self.mode]
@@ -93,6 +101,9 @@ class ControllerNode(HeliNode):
                 diag.guard_reason = exc.reason
                 diag.rejected_inputs = self.rejected
                 self.diag_pub.publish(diag)
+                guard = RunStatus(state=RunStatus.DIVERGED, reason=exc.reason, step=k, sim_time=t)
+                self.stamp_of(k, guard.header.stamp)
+                self.guard_pub.publish(guard)
                 self.get_logger().error(str(exc))
                 return
             cmd = ActuatorCommand()

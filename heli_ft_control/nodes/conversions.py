@@ -1,9 +1,8 @@
-"""The only place that knows the heli_msgs layouts: messages <-> arrays/core values."""
+"""The only place that knows the heli_msgs layouts: messages (or their raw-decoded dicts) <-> core values."""
 from __future__ import annotations
 
 import numpy as np
-from heli_msgs.msg import (ActuatorCommand, ControllerDiagnostics, DisturbanceEstimate, HeliState,
-                           TrajectoryReference)
+from heli_msgs.msg import ActuatorCommand, ControllerDiagnostics, DisturbanceEstimate, HeliState, TrajectoryReference
 
 from ..observer import DisturbanceEstimateValue
 from ..reference import ReferenceSample
@@ -20,13 +19,14 @@ def state_to_msg(msg: HeliState, s: dict, step: int) -> HeliState:
     return msg
 
 
-def state_from_msg(msg: HeliState) -> dict:
-    return {"position": np.asarray(msg.position, dtype=float), "velocity": np.asarray(msg.velocity, dtype=float),
-            "euler": np.asarray(msg.euler, dtype=float), "angular_velocity": np.asarray(msg.angular_velocity, dtype=float)}
+def state_from_dict(d: dict) -> dict:
+    """From a raw-decoded HeliState (fastcdr dict)."""
+    return {"position": np.array(d["position"]), "velocity": np.array(d["velocity"]),
+            "euler": np.array(d["euler"]), "angular_velocity": np.array(d["angular_velocity"])}
 
 
-def state_values(msg: HeliState):
-    return list(msg.position) + list(msg.velocity) + list(msg.euler) + list(msg.angular_velocity)
+def state_values(d: dict):
+    return d["position"] + d["velocity"] + d["euler"] + d["angular_velocity"]
 
 
 def reference_to_msg(msg: TrajectoryReference, ref: ReferenceSample) -> TrajectoryReference:
@@ -37,14 +37,14 @@ def reference_to_msg(msg: TrajectoryReference, ref: ReferenceSample) -> Trajecto
     return msg
 
 
-def reference_from_msg(msg: TrajectoryReference, t: float) -> ReferenceSample:
-    pos = np.array([msg.position, msg.velocity, msg.acceleration, msg.jerk, msg.snap], dtype=float)
-    return ReferenceSample(t=t, pos=pos, yaw=msg.yaw, yaw_rate=msg.yaw_rate, yaw_accel=msg.yaw_acceleration)
+def reference_from_dict(d: dict, t: float) -> ReferenceSample:
+    pos = np.array([d["position"], d["velocity"], d["acceleration"], d["jerk"], d["snap"]], dtype=float)
+    return ReferenceSample(t=t, pos=pos, yaw=d["yaw"], yaw_rate=d["yaw_rate"], yaw_accel=d["yaw_acceleration"])
 
 
-def reference_values(msg: TrajectoryReference):
-    return (list(msg.position) + list(msg.velocity) + list(msg.acceleration) + list(msg.jerk) + list(msg.snap)
-            + [msg.yaw, msg.yaw_rate, msg.yaw_acceleration])
+def reference_values(d: dict):
+    return (d["position"] + d["velocity"] + d["acceleration"] + d["jerk"] + d["snap"]
+            + (d["yaw"], d["yaw_rate"], d["yaw_acceleration"]))
 
 
 def estimate_to_msg(msg: DisturbanceEstimate, est) -> DisturbanceEstimate:
@@ -58,15 +58,14 @@ def estimate_to_msg(msg: DisturbanceEstimate, est) -> DisturbanceEstimate:
     return msg
 
 
-def estimate_from_msg(msg: DisturbanceEstimate) -> DisturbanceEstimateValue:
-    a = lambda v: np.asarray(v, dtype=float)  # noqa: E731
-    return DisturbanceEstimateValue(a(msg.force), a(msg.force_rate), a(msg.force_accel),
-                                    a(msg.moment), a(msg.moment_rate), a(msg.moment_accel))
+def estimate_from_dict(d: dict) -> DisturbanceEstimateValue:
+    a = np.array
+    return DisturbanceEstimateValue(a(d["force"]), a(d["force_rate"]), a(d["force_accel"]),
+                                    a(d["moment"]), a(d["moment_rate"]), a(d["moment_accel"]))
 
 
-def estimate_values(msg: DisturbanceEstimate):
-    return (list(msg.force) + list(msg.force_rate) + list(msg.force_accel) + list(msg.moment)
-            + list(msg.moment_rate) + list(msg.moment_accel))
+def estimate_values(d: dict):
+    return d["force"] + d["force_rate"] + d["force_accel"] + d["moment"] + d["moment_rate"] + d["moment_accel"]
 
 
 def command_to_msg(msg: ActuatorCommand, u) -> ActuatorCommand:
@@ -77,6 +76,10 @@ def command_to_msg(msg: ActuatorCommand, u) -> ActuatorCommand:
 
 def command_from_msg(msg: ActuatorCommand) -> tuple[float, float, float, float]:
     return (msg.collective, msg.longitudinal, msg.lateral, msg.pedal)
+
+
+def command_from_dict(d: dict) -> tuple[float, float, float, float]:
+    return (d["collective"], d["longitudinal"], d["lateral"], d["pedal"])
 
 
 def diagnostics_to_msg(msg: ControllerDiagnostics, d: dict) -> ControllerDiagnostics:

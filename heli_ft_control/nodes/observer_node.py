@@ -13,8 +13,8 @@ from heli_msgs.msg import ActuatorCommand, DisturbanceEstimate, HeliState
 from .. import topics
 from ..config import model_from, observer_config_from
 from ..observer import DisturbanceObserver
-from .common import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, finite, run_node
-from .conversions import command_from_msg, estimate_to_msg, state_from_msg, state_values
+from .common import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, finite, raw_decoder, run_node
+from .conversions import command_from_dict, estimate_to_msg, state_from_dict, state_values
 
 
 class ObserverNode(HeliNode):
@@ -27,8 +27,10 @@ class ObserverNode(HeliNode):
         self.last_cmd = (0.0, 0.0, 0.0, 0.0)
         self.next_k = 0
         self.pub = self.create_publisher(DisturbanceEstimate, topics.ESTIMATE, LOCKSTEP_QOS)
-        self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS)
-        self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_SUB_QOS)
+        self.decode_state = raw_decoder("heli_msgs/msg/HeliState")
+        self.decode_cmd = raw_decoder("heli_msgs/msg/ActuatorCommand")
+        self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
+        self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_SUB_QOS, raw=True)
         self._ready_timer = self.wall_timer(0.05, self._check_ready)
 
     def _check_ready(self) -> None:
@@ -36,22 +38,24 @@ class ObserverNode(HeliNode):
             self._ready_timer.cancel()
             self.announce_ready()
 
-    def on_state(self, msg: HeliState) -> None:
-        if not finite(state_values(msg)):
-            self.reject(f"state of step {msg.step}: not finite")
+    def on_state(self, raw: bytes) -> None:
+        d = self.decode_state(raw)
+        if not finite(state_values(d)):
+            self.reject(f"state of step {d['step']}: not finite")
             return
-        k = int(msg.step)
+        k = int(d["step"])
         if k < self.next_k or k in self.states:
             return
-        self.states[k] = state_from_msg(msg)
+        self.states[k] = state_from_dict(d)
         self.process()
 
-    def on_cmd(self, msg: ActuatorCommand) -> None:
-        u = command_from_msg(msg)
+    def on_cmd(self, raw: bytes) -> None:
+        d = self.decode_cmd(raw)
+        u = command_from_dict(d)
         if not finite(u):
-            self.reject(f"actuator command at t = {msg.header.stamp.sec}.{msg.header.stamp.nanosec:09d}: not finite")
+            self.reject(f"actuator command stamped {d['header'] / 1e9:.3f} s: not finite")
             return
-        self.cmds[self.step_of(msg.header.stamp)] = u
+        self.cmds[int(round(d["header"] / self.dt_ns))] = u
         self.process()
 
     def process(self) -> None:

@@ -15,7 +15,7 @@ import time
 
 import rclpy
 from rclpy.duration import Duration
-from heli_msgs.msg import ActuatorCommand, ControllerDiagnostics, DisturbanceEstimate, HeliState, RunStatus
+from heli_msgs.msg import ActuatorCommand, DisturbanceEstimate, HeliState, RunStatus
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
@@ -46,7 +46,7 @@ class PlantNode(HeliNode):
         self.truth_pub = self.create_publisher(DisturbanceEstimate, topics.TRUTH, LOCKSTEP_QOS)
         self.status_pub = self.create_publisher(RunStatus, topics.STATUS, LATCHED_QOS)
         self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_SUB_QOS)
-        self.create_subscription(ControllerDiagnostics, topics.DIAGNOSTICS, self.on_diag, LOCKSTEP_SUB_QOS)
+        self.create_subscription(RunStatus, topics.GUARD, self.on_guard, LATCHED_QOS)
         self.create_subscription(String, topics.READY, self.on_ready, LATCHED_QOS)
         self.ready: set[str] = set()
         self.cmds: dict[int, tuple] = {}
@@ -73,9 +73,9 @@ class PlantNode(HeliNode):
         elif k >= self.k:
             self.cmds.setdefault(k, u)
 
-    def on_diag(self, msg: ControllerDiagnostics) -> None:
-        if msg.guard_tripped and self.guard is None:
-            self.guard = (self.step_of(msg.header.stamp), msg.guard_reason)
+    def on_guard(self, msg: RunStatus) -> None:
+        if self.guard is None:
+            self.guard = (self.step_of(msg.header.stamp), msg.reason)
 
     # ------------------------------------------------------------------ outputs
     def publish_step(self, k: int) -> None:

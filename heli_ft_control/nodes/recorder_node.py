@@ -51,7 +51,7 @@ class RecorderNode(HeliNode):
         self._embed_config()
         self.subs = []
         for topic, ros_type in topics.RECORDED.items():
-            qos = (RECORDER_CLOCK_QOS if topic == topics.CLOCK else LATCHED_QOS if topic == topics.STATUS
+            qos = (RECORDER_CLOCK_QOS if topic == topics.CLOCK else LATCHED_QOS if topic in (topics.STATUS, topics.GUARD)
                    else LOCKSTEP_QOS)
             cls = _type_class(ros_type)
             self.subs.append(self.create_subscription(cls, topic, self._make_cb(topic, ros_type), qos, raw=True))
@@ -91,7 +91,7 @@ class RecorderNode(HeliNode):
         return cb
 
     def _check_ready(self) -> None:
-        if all(self.count_publishers(t) >= 1 for t in topics.RECORDED):
+        if all(self.count_publishers(t) >= 1 for t in topics.RECORDED if t != topics.GUARD):
             for topic, ros_type in topics.RECORDED.items():
                 self._register(topic, ros_type)
             self._ready_timer.cancel()

@@ -1,8 +1,10 @@
 """``reference`` node: publishes /heli/reference for every lockstep step.
 
-On /heli/state of step k it publishes the reference of steps k and k + 1 (each once), so the
-controller finds ref_{k+1} waiting when state_{k+1} arrives: the reference is a function of
-time only, and this keeps it off the lockstep's critical path.
+The reference is a function of time only, so it runs ahead of the plant: on /heli/state of
+step k it makes sure the references up to step k + AHEAD are out (each once). The
+controller then finds ref_k waiting when state_k arrives, which keeps the reference off
+the lockstep's critical path. AHEAD stays well inside the subscribers' queue depth. The
+state is read raw (only its stamp is needed).
 """
 from __future__ import annotations
 
@@ -13,8 +15,11 @@ from heli_msgs.msg import HeliState, TrajectoryReference
 from .. import topics
 from ..config import reference_config_from
 from ..reference import Reference
-from .common import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, finite, run_node
-from .conversions import reference_to_msg, state_values
+from ..bagwriter import header_stamp_ns
+from .common import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, run_node
+from .conversions import reference_to_msg
+
+AHEAD = 200
 
 
 class ReferenceNode(HeliNode):
@@ -24,7 +29,7 @@ class ReferenceNode(HeliNode):
         self.n_steps = int(round(self.values["duration"] / self.dt))
         self.next_k = 0
         self.pub = self.create_publisher(TrajectoryReference, topics.REFERENCE, LOCKSTEP_QOS)
-        self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS)
+        self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
         self._ready_timer = self.wall_timer(0.05, self._check_ready)
 
     def _check_ready(self) -> None:
@@ -40,11 +45,13 @@ class ReferenceNode(HeliNode):
             self.pub.publish(msg)
             self.next_k += 1
 
-    def on_state(self, msg: HeliState) -> None:
-        if not finite(state_values(msg)):
-            self.reject(f"state of step {msg.step}: not finite")
+    def on_state(self, raw: bytes) -> None:
+        k = int(round(header_stamp_ns(raw) / self.dt_ns))
+        if k < 0 or k > self.n_steps:
+            self.reject(f"state stamped outside the run (step {k})")
             return
-        self.publish_upto(int(msg.step) + 1)
+        if k + 1 >= self.next_k:
+            self.publish_upto(k + AHEAD)
 
 
 def main(args=None) -> int:

@@ -24,7 +24,7 @@ WS := source $(ROOT)/workspace.bash &&
 BUILD_INPUTS := setup.py setup.cfg package.xml resource/heli_ft_control \
 	$(shell find heli_ft_control heli_sim config msg_defs -type f -not -name '*.pyc' -not -path '*/__pycache__/*' 2>/dev/null)
 
-.PHONY: help setup build run test bench lock clean
+.PHONY: help setup build run test bench lock clean docs
 
 help:
 	@echo "make run    run the paper comparison (FT+DO, FT, BS) through the ROS 2 graph"
@@ -48,6 +48,7 @@ build: $(BUILD_STAMP)
 
 run: $(BUILD_STAMP)
 	$(WS) sil --controller all --out bags
+	$(WS) evaluate bags/latest/ft_do bags/latest/ft bags/latest/bs --out bags/latest/evaluation
 
 test: $(BUILD_STAMP)
 	$(WS) python -m pytest test -q -p no:cacheprovider
@@ -61,6 +62,9 @@ lock:
 	/tmp/heli-lock-venv/bin/python -m pip install -q -r requirements.txt
 	( echo "# Full pinned set, produced by pip freeze in a venv built from requirements.txt."; \
 	  echo "# Regenerate: make lock"; /tmp/heli-lock-venv/bin/python -m pip freeze ) > constraints.txt
+
+docs: $(BUILD_STAMP)
+	$(WS) python tools/gen_params_doc.py
 
 clean:
 	rm -rf build install log

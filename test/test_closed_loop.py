@@ -75,3 +75,13 @@ def test_config_defaults_are_the_scenario_and_errors_name_the_parameter(tmp_path
     # ints are accepted where floats are expected, as ROS users write them
     cfg = run_config_from_sections(read_param_file(_cfg(tmp_path, "/**:\n  ros__parameters:\n    duration: 2\n")))
     assert cfg.duration == 2.0
+
+
+def test_parameter_reference_doc_matches_the_schema(repo):
+    """docs/PARAMETERS.md lists every parameter with its current default (`make docs` regenerates it)."""
+    from heli_ft_control.config import SCHEMA
+    text = (repo / "docs" / "PARAMETERS.md").read_text()
+    for section, params in SCHEMA.items():
+        assert f"## `{section}`" in text
+        for p in params:
+            assert f"| `{p.name}` | `{p.default}` |" in text, f"docs/PARAMETERS.md is stale for {section}.{p.name}"

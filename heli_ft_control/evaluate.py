@@ -107,8 +107,8 @@ def main(argv: list[str] | None = None) -> int:
                     files += part
         else:
             files += draw_all(runs, out)
-    n_msgs = sum(sum(r.counts.values()) for r in runs)
-    print(f"\nread {n_msgs} messages from {len(runs)} bag(s) in {t_read:.2f} s ({n_msgs / max(t_read, 1e-9):.0f} msg/s); "
+    n_msgs = sum(sum(v for k, v in r.counts.items() if k != topics.CLOCK) for r in runs)
+    print(f"\ndecoded {n_msgs} messages (/clock skipped) from {len(runs)} bag(s) in {t_read:.2f} s ({n_msgs / max(t_read, 1e-9):.0f} msg/s); "
           f"total {time.perf_counter() - t0:.2f} s")
     print(f"wrote {len(files)} files to {out}")
     return 0

@@ -45,7 +45,8 @@ def comparison(runs: list[RunData]) -> dict:
 
 
 def markdown_table(comp: dict) -> str:
-    lines = ["| controller | status | " + " | ".join(f"{METRIC_LABELS[m]} {ax.upper()}" for m in METRICS for ax in AXES)
+    esc = {m: METRIC_LABELS[m].replace("|", "\\|") for m in METRICS}
+    lines = ["| controller | status | " + " | ".join(f"{esc[m]} {ax.upper()}" for m in METRICS for ax in AXES)
              + " | paper mean X | paper mean Y | paper mean Z |",
              "|---|---|" + "---|" * (len(METRICS) * 3 + 3)]
     for label, r in comp.items():

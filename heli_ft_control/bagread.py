@@ -15,7 +15,8 @@ from numpy.typing import NDArray
 from . import topics
 from .errors import BagError
 
-RUN_STATES = {0: "running", 1: "finished", 2: "diverged", 3: "failed"}
+# the last /heli/status of a bag; a bag whose last report is RUNNING was cut short
+RUN_STATES = {0: "incomplete", 1: "finished", 2: "diverged", 3: "failed"}
 REQUIRED = (topics.STATE, topics.REFERENCE)
 
 
@@ -53,8 +54,11 @@ def _resolve(path: Path) -> Path:
 
 
 def _mcap_metadata(path: Path) -> dict[str, dict[str, str]]:
-    """MCAP metadata records of the bag's .mcap file(s) ({} if unreadable)."""
-    from mcap.reader import make_reader
+    """MCAP metadata records of the bag's .mcap file(s) ({} if unreadable or mcap is not installed)."""
+    try:
+        from mcap.reader import make_reader
+    except ImportError:
+        return {}
     files = [path] if path.is_file() else sorted(path.glob("*.mcap"))
     out: dict[str, dict[str, str]] = {}
     for f in files:

@@ -67,7 +67,9 @@ def ordering_holds(per_controller: dict[str, dict[str, dict[str, float]]], metri
 
 def format_table(per_controller: dict[str, dict[str, dict[str, float]]],
                  diverged: dict[str, str] | None = None, metrics=METRICS, paper: bool = True) -> str:
-    """Paper Table 2 layout: rows controllers, per axis our metrics and the paper's mean |e|."""
+    """Paper Table 2 layout: rows controllers, per axis our metrics and the paper's mean |e|.
+
+    ``diverged`` maps a controller to the note printed after its rows (e.g. "DIVERGED at t = ...")."""
     diverged = diverged or {}
     lines = []
     for metric in metrics:
@@ -83,6 +85,6 @@ def format_table(per_controller: dict[str, dict[str, dict[str, float]]],
             if paper and metric == "mean_abs":
                 row += "   |              " + "".join(f"{PAPER_TABLE2[ctrl][ax]:>8.4f}" for ax in AXES)
             if ctrl in diverged:
-                row += f"   DIVERGED {diverged[ctrl]}"
+                row += f"   {diverged[ctrl]}"
             lines.append(row)
     return "\n".join(lines)

@@ -50,7 +50,8 @@ def markdown_table(comp: dict) -> str:
              + " | paper mean X | paper mean Y | paper mean Z |",
              "|---|---|" + "---|" * (len(METRICS) * 3 + 3)]
     for label, r in comp.items():
-        status = r["status"] if r["status"] != "diverged" else f"diverged at t = {r['end_time']:.3f} s"
+        status = (f"diverged at t = {r['end_time']:.3f} s" if r["status"] == "diverged"
+                  else r["status"] if r["status"] == "finished" else f"{r['status']} (ends at t = {r['end_time']:.3f} s)")
         paper = PAPER_TABLE2.get(r["mode"], {})
         lines.append(f"| {CONTROLLER_LABELS.get(r['mode'], label)} | {status} | "
                      + " | ".join(f"{r['metrics'][ax][m]:.4f}" for m in METRICS for ax in AXES)
@@ -72,8 +73,10 @@ def csv_table(comp: dict) -> str:
 
 def console_table(comp: dict) -> str:
     per = {r["mode"]: r["metrics"] for r in comp.values() if r["mode"]}
-    div = {r["mode"]: f"at t = {r['end_time']:.3f} s ({r['reason']})" for r in comp.values()
-           if r["status"] != "finished" and r["mode"]}
+    div = {r["mode"]: (f"DIVERGED at t = {r['end_time']:.3f} s ({r['reason']})" if r["status"] == "diverged"
+                       else f"{r['status'].upper()}: bag ends at t = {r['end_time']:.3f} s"
+                       + (f" ({r['reason']})" if r["reason"] else ""))
+           for r in comp.values() if r["status"] != "finished" and r["mode"]}
     text = format_table(per, div)
     if len(per) == 3:
         holds = ordering_holds(per)

@@ -185,10 +185,7 @@ def run_graph(mode: str, args, cfg_path: Path, batch: Path, env: dict, domain: i
             if interrupted:
                 out.status, out.message = "interrupted", "interrupted by the user (Ctrl-C)"
                 break
-            # the recorder exits 0 by itself once it has closed the bag after the final status
-            closed = (out.folder / "metadata.yaml").exists()
-            dead = [(n, p.returncode) for n, p in procs.items() if n != "plant" and p.poll() is not None
-                    and not (n == "recorder" and p.returncode == 0 and closed)]
+            dead = [(n, p.returncode) for n, p in procs.items() if n != "plant" and p.poll() is not None]
             if dead and procs["plant"].poll() is None:
                 n, code = dead[0]
                 why = last_error_line(logs / f"{n}.log")
@@ -209,7 +206,8 @@ def run_graph(mode: str, args, cfg_path: Path, batch: Path, env: dict, domain: i
                 out.message = f"node 'plant' ended with {signal_name(plant_code)}" + (f": {why}" if why else "")
             # the recorder closes the bag by itself once the graph is quiet after the final status
             deadline = time.monotonic() + 30.0
-            while procs["recorder"].poll() is None and time.monotonic() < deadline and not interrupted:
+            while (not (out.folder / "metadata.yaml").exists() and procs["recorder"].poll() is None
+                   and time.monotonic() < deadline and not interrupted):
                 time.sleep(0.05)
         if st is not None:
             out.sim, out.wall = st.sim_time, st.wall_time

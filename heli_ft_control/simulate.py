@@ -161,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
     print("NOTE: the helicopter parameters are the project's representative values, not the paper's lost Table 1.")
     if len(seeds) == 1:
         per = {r["controller"]: r["metrics"] for r in results}
-        div = {r["controller"]: f"at t = {r['diverged']['time']:.3f} s ({r['diverged']['reason']})"
+        div = {r["controller"]: f"DIVERGED at t = {r['diverged']['time']:.3f} s ({r['diverged']['reason']})"
                for r in results if r["diverged"]}
         print(f"seed {seeds[0]}")
         print(format_table(per, div))

@@ -101,13 +101,21 @@ def test_recorded_sil_run_evaluates_to_simulates_numbers_with_every_figure(sil_b
     assert all(np.isfinite(v["rms"]) for v in acc.values())
 
 
-def test_evaluate_needs_no_rclpy(sil_bag):
-    bag, _, tmp = sil_bag
-    code = ("import sys; from heli_ft_control.evaluate import main; "
-            f"rc = main([{str(bag)!r}, '--out', {str(tmp / 'norclpy')!r}, '--no-figures']); "
-            "assert 'rclpy' not in sys.modules, 'evaluate imported rclpy'; sys.exit(rc)")
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+def test_evaluate_needs_only_rosbags_numpy_and_matplotlib(sil_bag):
+    """evaluate with rclpy, mcap, yaml and the ROS packages made unimportable still gives simulate's numbers."""
+    bag, cfg, tmp = sil_bag
+    blocked = ["rclpy", "mcap", "mcap_ros2", "yaml", "heli_msgs", "ament_index_python", "rosgraph_msgs"]
+    code = ("import sys\n"
+            f"for name in {blocked!r}: sys.modules[name] = None\n"
+            "from heli_ft_control.evaluate import main\n"
+            f"sys.exit(main([{str(bag)!r}, '--out', {str(tmp / 'plain')!r}, '--jobs', '1']))\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
+    got = json.loads((tmp / "plain" / "table.json").read_text())
+    label = next(iter(got))
+    sim = run(load_run_config(cfg), "ft_do").metrics
+    assert got[label]["metrics"]["y"]["itae"] == pytest.approx(sim["y"]["itae"], rel=1e-12)
+    assert (tmp / "plain" / "fig4_position.png").stat().st_size > 2000
 
 
 def test_evaluate_explains_a_foreign_or_truncated_bag(tmp_path):

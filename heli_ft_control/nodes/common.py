@@ -94,6 +94,24 @@ class HeliNode(Node):
             pub = self._ready_pub = self.create_publisher(String, topics.READY, LATCHED_QOS)
         pub.publish(String(data=self.get_name()))
 
+    def ready_when(self, publishers, needed_topics) -> None:
+        """Announce ready once every publisher has a subscriber and every needed topic a publisher."""
+        def check() -> None:
+            if (all(p.get_subscription_count() >= 1 for p in publishers)
+                    and all(self.count_publishers(t) >= 1 for t in needed_topics)):
+                timer.cancel()
+                self.announce_ready()
+        timer = self.wall_timer(0.05, check)
+
+    def decode_checked(self, decoder, raw: bytes, values, what: str):
+        """(step, fields) of a raw message, or (None, None) if a value is NaN/Inf (rejected, counted)."""
+        d = decoder(raw)
+        k = int(d["step"]) if "step" in d else int(round(d["header"] / self.dt_ns))
+        if not finite(values(d)):
+            self.reject(f"{what} of step {k}: not finite")
+            return None, None
+        return k, d
+
     def reject(self, what: str) -> None:
         self.rejected += 1
         if self.rejected <= 10 or self.rejected % 100 == 0:
@@ -138,7 +156,7 @@ def run_node(factory: Callable[[], HeliNode], name: str, args: list[str] | None 
         executor = make_executor()
         executor.add_node(node)
         if body is None:
-            while rclpy.ok() and node.exit_code == 0 and not getattr(node, "done", False):
+            while rclpy.ok() and node.exit_code == 0:
                 executor.spin_once(timeout_sec=0.1)
         else:
             body(node, executor)

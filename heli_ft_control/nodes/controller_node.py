@@ -17,7 +17,7 @@ from heli_sim.errors import Diverged
 from .. import topics
 from ..config import controller_config_from, model_from
 from ..controllers import MODE_CODES, TrackingController
-from .common import LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, finite, raw_decoder, run_node
+from .common import LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, raw_decoder, run_node
 from .conversions import (command_to_msg, diagnostics_to_msg, estimate_from_dict, estimate_values,
                           reference_from_dict, reference_values, state_from_dict, state_values)
 
@@ -41,41 +41,24 @@ class ControllerNode(HeliNode):
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(TrajectoryReference, topics.REFERENCE, self.on_ref, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(DisturbanceEstimate, topics.ESTIMATE, self.on_est, LOCKSTEP_SUB_QOS, raw=True)
-        self._ready_timer = self.wall_timer(0.05, self._check_ready)
-
-    def _check_ready(self) -> None:
-        needed = [topics.STATE, topics.REFERENCE] + ([topics.ESTIMATE] if self.mode == "ft_do" else [])
-        if self.cmd_pub.get_subscription_count() >= 1 and all(self.count_publishers(t) >= 1 for t in needed):
-            self._ready_timer.cancel()
-            self.announce_ready()
+        self.ready_when([self.cmd_pub], [topics.STATE, topics.REFERENCE]
+                        + ([topics.ESTIMATE] if self.mode == "ft_do" else []))
 
     def on_state(self, raw: bytes) -> None:
-        d = self.decode_state(raw)
-        if not finite(state_values(d)):
-            self.reject(f"state of step {d['step']}: not finite")
-            return
-        k = int(d["step"])
-        if k >= self.next_k and k not in self.states:
+        k, d = self.decode_checked(self.decode_state, raw, state_values, "state")
+        if k is not None and k >= self.next_k and k not in self.states:
             self.states[k] = state_from_dict(d)
             self.process()
 
     def on_ref(self, raw: bytes) -> None:
-        d = self.decode_ref(raw)
-        if not finite(reference_values(d)):
-            self.reject("reference: not finite")
-            return
-        k = int(round(d["header"] / self.dt_ns))
-        if k >= self.next_k:
+        k, d = self.decode_checked(self.decode_ref, raw, reference_values, "reference")
+        if k is not None and k >= self.next_k:
             self.refs.setdefault(k, d)
             self.process()
 
     def on_est(self, raw: bytes) -> None:
-        d = self.decode_est(raw)
-        if not finite(estimate_values(d)):
-            self.reject("disturbance estimate: not finite")
-            return
-        k = int(round(d["header"] / self.dt_ns))
-        if k >= self.next_k:
+        k, d = self.decode_checked(self.decode_est, raw, estimate_values, "disturbance estimate")
+        if k is not None and k >= self.next_k:
             self.ests.setdefault(k, d)
             self.process()
 

@@ -13,7 +13,7 @@ from heli_msgs.msg import ActuatorCommand, DisturbanceEstimate, HeliState
 from .. import topics
 from ..config import model_from, observer_config_from
 from ..observer import DisturbanceObserver
-from .common import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, finite, raw_decoder, run_node
+from .common import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, raw_decoder, run_node
 from .conversions import command_from_dict, estimate_to_msg, state_from_dict, state_values
 
 
@@ -31,32 +31,19 @@ class ObserverNode(HeliNode):
         self.decode_cmd = raw_decoder("heli_msgs/msg/ActuatorCommand")
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_SUB_QOS, raw=True)
-        self._ready_timer = self.wall_timer(0.05, self._check_ready)
-
-    def _check_ready(self) -> None:
-        if self.pub.get_subscription_count() >= 1 and self.count_publishers(topics.STATE) >= 1:
-            self._ready_timer.cancel()
-            self.announce_ready()
+        self.ready_when([self.pub], [topics.STATE])
 
     def on_state(self, raw: bytes) -> None:
-        d = self.decode_state(raw)
-        if not finite(state_values(d)):
-            self.reject(f"state of step {d['step']}: not finite")
-            return
-        k = int(d["step"])
-        if k < self.next_k or k in self.states:
-            return
-        self.states[k] = state_from_dict(d)
-        self.process()
+        k, d = self.decode_checked(self.decode_state, raw, state_values, "state")
+        if k is not None and k >= self.next_k and k not in self.states:
+            self.states[k] = state_from_dict(d)
+            self.process()
 
     def on_cmd(self, raw: bytes) -> None:
-        d = self.decode_cmd(raw)
-        u = command_from_dict(d)
-        if not finite(u):
-            self.reject(f"actuator command stamped {d['header'] / 1e9:.3f} s: not finite")
-            return
-        self.cmds[int(round(d["header"] / self.dt_ns))] = u
-        self.process()
+        k, d = self.decode_checked(self.decode_cmd, raw, command_from_dict, "actuator command")
+        if k is not None:
+            self.cmds[k] = command_from_dict(d)
+            self.process()
 
     def process(self) -> None:
         while self.next_k in self.states:

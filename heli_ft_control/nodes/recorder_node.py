@@ -3,8 +3,9 @@
 Raw subscriptions: the CDR bytes are written exactly as they came off the wire, with the
 message's simulated stamp as log time (so bag contents are deterministic). The run's
 configuration is embedded as MCAP metadata. The bag is closed properly after the plant's
-final status (once the graph has gone quiet), on SIGINT/SIGTERM, or when the process is
-asked to stop by the launcher because another node died.
+final status (once the graph has gone quiet; the node then stays up, like ``ros2 bag
+record``, until SIGINT), or on SIGINT/SIGTERM, which is how the launcher stops it when
+another node died.
 """
 from __future__ import annotations
 
@@ -47,7 +48,6 @@ class RecorderNode(HeliNode):
         self.folder = folder
         self.final: RunStatus | None = None
         self.last_msg = time.monotonic()
-        self.done = False
         self._embed_config()
         self.subs = []
         for topic, ros_type in topics.RECORDED.items():
@@ -102,10 +102,11 @@ class RecorderNode(HeliNode):
             self.final = msg
 
     def _check_end(self) -> None:
-        if self.final is not None and time.monotonic() - self.last_msg > self.values["idle_timeout"]:
-            self.get_logger().info(f"run ended ({self.final.reason or 'finished'}); closing {self.writer.path}")
+        if (self.final is not None and not self.writer.closed
+                and time.monotonic() - self.last_msg > self.values["idle_timeout"]):
             self.close()
-            self.done = True
+            self.get_logger().info(f"run ended ({self.final.reason or 'finished'}); bag closed: {self.writer.path}; "
+                                   "waiting for SIGINT")
 
     def close(self) -> None:
         if not self.writer.closed:

@@ -30,12 +30,7 @@ class ReferenceNode(HeliNode):
         self.next_k = 0
         self.pub = self.create_publisher(TrajectoryReference, topics.REFERENCE, LOCKSTEP_QOS)
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
-        self._ready_timer = self.wall_timer(0.05, self._check_ready)
-
-    def _check_ready(self) -> None:
-        if self.pub.get_subscription_count() >= 1 and self.count_publishers(topics.STATE) >= 1:
-            self._ready_timer.cancel()
-            self.announce_ready()
+        self.ready_when([self.pub], [topics.STATE])
 
     def publish_upto(self, k: int) -> None:
         while self.next_k <= min(k, self.n_steps):

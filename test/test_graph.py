@@ -181,20 +181,22 @@ def test_nan_and_inf_messages_are_rejected_and_counted(tmp_path, graph_env):
     assert np.array_equal(bag.position, sim.position)
 
 
+def _wait_until_recording(out: Path, mode: str, min_bytes: int = 300_000, timeout: float = 120.0) -> Path:
+    """The run folder once its .mcap has grown past ``min_bytes`` (the run is well under way)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        time.sleep(0.25)
+        files = list((out / "latest" / mode).glob("*.mcap")) if (out / "latest").exists() else []
+        if files and files[0].stat().st_size > min_bytes:
+            return (out / "latest").resolve() / mode
+    raise AssertionError("the run did not get going")
+
+
 def test_killed_node_stops_the_graph_and_leaves_a_readable_bag(tmp_path, graph_env):
     cfg = short_config(tmp_path, duration=30.0)
     proc = start_sil(["--controller", "ft", "--config", str(cfg), "--out", str(tmp_path / "bags")], graph_env)
     try:
-        deadline = time.monotonic() + 60
-        folder = None
-        while time.monotonic() < deadline:
-            time.sleep(0.5)
-            latest = tmp_path / "bags" / "latest"
-            if latest.exists() and list((latest / "ft").glob("*.mcap")) and \
-                    (latest / "ft").joinpath(next((latest / "ft").glob("*.mcap")).name).stat().st_size > 300_000:
-                folder = latest.resolve() / "ft"
-                break
-        assert folder is not None, "the run did not get going"
+        folder = _wait_until_recording(tmp_path / "bags", "ft")
         pids = node_pids("controller", graph_env["ROS_DOMAIN_ID"])
         assert pids
         os.kill(pids[0], signal.SIGKILL)
@@ -227,7 +229,7 @@ def test_divergence_is_reported_in_console_table_and_bag(tmp_path, graph_env, re
 def test_ctrl_c_ends_cleanly_with_readable_bags(tmp_path, graph_env):
     cfg = short_config(tmp_path, duration=30.0)
     proc = start_sil(["--controller", "ft", "--config", str(cfg), "--out", str(tmp_path / "bags")], graph_env)
-    time.sleep(6.0)
+    _wait_until_recording(tmp_path / "bags", "ft")
     proc.send_signal(signal.SIGINT)
     out, _ = proc.communicate(timeout=120)
     assert proc.returncode == 130, out

@@ -30,6 +30,11 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+# Inputs with any value beyond this magnitude are rejected as out of range (no physical
+# state, reference, estimate or command of this testbed comes near it).
+INPUT_RANGE = 1e6
+
+
 class HeliNode(Node):
     """A node whose parameters are exactly ``config.node_params(name)``, validated at start."""
 
@@ -107,8 +112,12 @@ class HeliNode(Node):
         """(step, fields) of a raw message, or (None, None) if a value is NaN/Inf (rejected, counted)."""
         d = decoder(raw)
         k = int(d["step"]) if "step" in d else int(round(d["header"] / self.dt_ns))
-        if not finite(values(d)):
+        vals = values(d)
+        if not finite(vals):
             self.reject(f"{what} of step {k}: not finite")
+            return None, None
+        if max(abs(v) for v in vals) > INPUT_RANGE:
+            self.reject(f"{what} of step {k}: a value beyond {INPUT_RANGE:g} (out of range)")
             return None, None
         return k, d
 

@@ -86,8 +86,8 @@ def last_error_line(log: Path) -> str:
 
 
 class Progress:
-    def __init__(self, enabled: bool, label: str, duration: float) -> None:
-        self.enabled = enabled and sys.stderr.isatty() or enabled == "force"
+    def __init__(self, when: str, label: str, duration: float) -> None:
+        self.enabled = when == "always" or (when == "auto" and sys.stderr.isatty())
         self.label = label
         self.duration = duration
         self.last = 0.0
@@ -161,19 +161,18 @@ def run_graph(mode: str, args, cfg_path: Path, batch: Path, env: dict, domain: i
     run_params = logs / "params.yaml"
     overrides["recorder"]["config_file"] = str(run_params)
     write_param_file(read_param_file(cfg_path), overrides, run_params)
-    common = ["--ros-args", "--params-file", str(run_params)]
-    extra = {name: [] for name in NODES}
+    ros_args = ["--ros-args", "--params-file", str(run_params)]
     procs: dict[str, subprocess.Popen] = {}
     files = {}
     watcher = None
     t0 = time.monotonic()
     cfg = load_run_config(run_params)
     duration = cfg.duration
-    progress = Progress("force" if args.progress == "always" else args.progress != "never", mode, duration)
+    progress = Progress(args.progress, mode, duration)
     try:
         for name in NODES:
             files[name] = open(logs / f"{name}.log", "w", encoding="utf-8")
-            procs[name] = subprocess.Popen(executable(name) + common + extra[name], env=env, stdin=subprocess.DEVNULL,
+            procs[name] = subprocess.Popen(executable(name) + ros_args, env=env, stdin=subprocess.DEVNULL,
                                            stdout=files[name], stderr=subprocess.STDOUT)
         watcher = StatusWatcher(domain)
         plant_code = None

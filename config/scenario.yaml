@@ -2,7 +2,8 @@
 # in the project's reproduction configuration. A ROS 2 parameter file: read by
 # `simulate` and `sil`, and by every node through --ros-args --params-file.
 # Every parameter, its unit and range: docs/PARAMETERS.md. Deviations from the paper:
-# docs/REPRODUCTION.md (here: servo/flapping lag 0.01 s instead of the paper's 0.1 s).
+# docs/REPRODUCTION.md (here: servo/flapping lag 0.01 s instead of the paper's 0.1 s, and
+# the force-channel HOSMDO gain L_force 1 instead of 10).
 /**:
   ros__parameters:
     seed: 0
@@ -26,7 +27,7 @@ reference:
 observer:
   ros__parameters:
     lambdas: [3.0, 2.0, 1.5, 1.1]
-    L_force: [10.0, 10.0, 10.0]
+    L_force: [1.0, 1.0, 1.0]      # the paper's 10 lets FT+DO diverge for 4/100 seeds; docs/REPRODUCTION.md
     L_moment: [10.0, 10.0, 20.0]
 controller:
   ros__parameters:

@@ -85,3 +85,14 @@ def test_parameter_reference_doc_matches_the_schema(repo):
         assert f"## `{section}`" in text
         for p in params:
             assert f"| `{p.name}` | `{p.default}` |" in text, f"docs/PARAMETERS.md is stale for {section}.{p.name}"
+
+
+@pytest.mark.parametrize("seed", [26, 38])
+def test_ft_do_flies_the_seeds_that_diverged_with_the_papers_observer_gain(repo, seed):
+    """Regression for docs/REPRODUCTION.md: with L_force = 10 these seeds diverged (13.0 s, 7.08 s)."""
+    cfg = load_run_config(repo / "config" / "scenario.yaml").with_seed(seed)
+    assert cfg.observer.L_force == (1.0, 1.0, 1.0)
+    res = run(cfg, "ft_do", record=False)
+    assert res.diverged is None, res.status
+    paper_gain = replace(cfg, observer=replace(cfg.observer, L_force=(10.0, 10.0, 10.0)))
+    assert run(paper_gain, "ft_do", record=False).diverged is not None

@@ -116,8 +116,13 @@ class BagWriter:
         self._f.flush()
         os.fsync(self._f.fileno())
         self._f.close()
-        with open(self.folder / "metadata.yaml", "w", encoding="utf-8") as f:
+        # metadata.yaml appears atomically and last: its presence means the bag is complete
+        tmp = self.folder / ".metadata.yaml.tmp"
+        with open(tmp, "w", encoding="utf-8") as f:
             yaml.safe_dump(meta, f, sort_keys=False)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, self.folder / "metadata.yaml")
 
 
 def qos_to_yaml(profiles) -> str:

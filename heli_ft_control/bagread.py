@@ -5,7 +5,6 @@ bag is readable without the heli_msgs package installed.
 """
 from __future__ import annotations
 
-import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -168,9 +167,3 @@ def read_run(path: str | Path, control_period: float | None = None, topics_wante
     if not run.mode and msgs.get(topics.DIAGNOSTICS):
         run.mode = {0: "ft_do", 1: "ft", 2: "bs"}.get(int(msgs[topics.DIAGNOSTICS][0]["mode"]), "")
     return run
-
-
-def cdr_stamp(data: bytes) -> int:
-    little = data[1] == 1
-    sec, nsec = struct.unpack_from("<iI" if little else ">iI", data, 4)
-    return sec * 1_000_000_000 + nsec

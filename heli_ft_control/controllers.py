@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heli_sim.errors import Diverged
-from heli_sim.model import HeliModel, cross, rotation
+from heli_sim.model import HeliModel
 
 from .observer import DisturbanceEstimateValue
 from .reference import ReferenceSample

@@ -16,7 +16,6 @@ from dataclasses import replace
 
 import numpy as np
 
-from heli_sim.errors import Diverged
 
 from .closed_loop import run
 from .config import RunConfig, load_run_config

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import json
-import math
 import os
 import signal
 import subprocess
@@ -100,15 +99,14 @@ def test_bag_embeds_how_it_was_made(three_runs):
 @pytest.mark.parametrize("mode", ["ft_do", "ft", "bs"])
 def test_lockstep_metrics_equal_simulate(three_runs, mode):
     _, batch, cfg = three_runs
+    from heli_ft_control.report import run_metrics
     bag = read_run(batch / mode)
     sim = run(load_run_config(cfg), mode)
     assert np.array_equal(bag.t, sim.t)
+    got = run_metrics(bag)
     for ax in AXES:
         for m in METRICS:
-            a, b = bag.metrics_cache[ax][m] if hasattr(bag, "metrics_cache") else None, sim.metrics[ax][m]
-            from heli_ft_control.report import run_metrics
-            a = run_metrics(bag)[ax][m]
-            assert a == pytest.approx(b, rel=1e-9, abs=1e-15), (ax, m)
+            assert got[ax][m] == pytest.approx(sim.metrics[ax][m], rel=1e-9, abs=1e-15), (ax, m)
     # the same code path: states agree bit for bit
     assert np.array_equal(bag.position, sim.position)
 

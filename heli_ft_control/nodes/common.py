@@ -15,7 +15,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 
 from .. import topics
-from ..config import ROS_BUILTIN, common_check, node_params
+from ..config import ROS_BUILTIN, check_value, common_check, node_params
 from ..errors import ConfigError
 
 LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
@@ -62,7 +62,6 @@ class HeliNode(Node):
                 raw = self.declare_parameter(p.name, p.default, desc).value
             except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
                 raise ConfigError(f"parameter '{p.name}': {exc}") from None
-            from ..config import check_value
             values[p.name] = check_value(p, list(raw) if isinstance(raw, (list, tuple)) or hasattr(raw, "tolist") else raw, "")
         unknown = [k for k in self._parameter_overrides if k not in declared and k not in ROS_BUILTIN
                    and not k.startswith("qos_overrides.")]

@@ -141,6 +141,17 @@ def finite(values) -> bool:
     return all(math.isfinite(float(v)) for v in values)
 
 
+def spin_once(executor, timeout_sec: float) -> None:
+    """executor.spin_once, with a shutdown race of the experimental events executor mapped to
+    ExternalShutdownException (on SIGINT it can raise a RuntimeError from inside spin_once)."""
+    try:
+        executor.spin_once(timeout_sec=timeout_sec)
+    except RuntimeError:
+        if rclpy.ok():
+            raise
+        raise ExternalShutdownException() from None
+
+
 def make_executor():
     """The events executor where available (several times faster than the default)."""
     try:
@@ -165,7 +176,7 @@ def run_node(factory: Callable[[], HeliNode], name: str, args: list[str] | None 
         executor.add_node(node)
         if body is None:
             while rclpy.ok() and node.exit_code == 0:
-                executor.spin_once(timeout_sec=0.1)
+                spin_once(executor, 0.1)
         else:
             body(node, executor)
         return node.exit_code

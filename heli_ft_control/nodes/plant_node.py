@@ -24,7 +24,7 @@ from heli_sim.plant import Plant
 
 from .. import topics
 from ..config import plant_config_from
-from .common import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, finite, run_node
+from .common import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, finite, run_node, spin_once
 from .conversions import command_from_msg, estimate_to_msg, state_to_msg
 
 EXIT_DIVERGED = 3
@@ -120,13 +120,13 @@ class PlantNode(HeliNode):
             if have:
                 end = time.monotonic() + delay
                 while time.monotonic() < end:
-                    executor.spin_once(timeout_sec=0.01)
+                    spin_once(executor, 0.01)
                 return True
             if time.monotonic() > deadline:
                 missing = [p for p in self.peers if p not in self.ready]
                 self.fail(f"start-up: no ready report within {self.timeout:g} s from node(s) {', '.join(missing)}")
                 return False
-            executor.spin_once(timeout_sec=0.05)
+            spin_once(executor, 0.05)
         return False
 
     def fail(self, reason: str) -> None:
@@ -149,7 +149,7 @@ class PlantNode(HeliNode):
                           f"{self.timeout:g} s: the controller is missing or stalled "
                           f"(its publisher count is {self.count_publishers(topics.COMMAND)})")
                 return None
-            executor.spin_once(timeout_sec=self.timeout)
+            spin_once(executor, self.timeout)
         return None
 
     def run(self, executor) -> None:
@@ -190,13 +190,13 @@ class PlantNode(HeliNode):
     def realtime_command(self, k: int, executor):
         due = self.wall0 + (k + 1) * self.dt
         while rclpy.ok() and time.monotonic() < due and k not in self.cmds:
-            executor.spin_once(timeout_sec=max(0.0, due - time.monotonic()))
+            spin_once(executor, max(0.0, due - time.monotonic()))
         if self.guard is not None and self.guard[0] <= k:
             return None
         if k in self.cmds:
             u = self.cmds.pop(k)
             while time.monotonic() < due:
-                executor.spin_once(timeout_sec=max(0.0, due - time.monotonic()))
+                spin_once(executor, max(0.0, due - time.monotonic()))
             return u
         self.late += 1
         return self.last_valid

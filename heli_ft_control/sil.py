@@ -119,7 +119,9 @@ class StatusWatcher:
         from .nodes.common import LATCHED_QOS
         self.rclpy = rclpy
         self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
+        from rclpy.signals import SignalHandlerOptions
+        # the launcher handles SIGINT/SIGTERM itself (it stops the graph in order)
+        rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("sil_status", context=self.context)
         self.status = None
         self.node.create_subscription(RunStatus, topics.STATUS, self._cb, LATCHED_QOS)

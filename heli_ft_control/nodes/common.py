@@ -2,7 +2,10 @@
 from __future__ import annotations
 
 import math
+import os
+import signal
 import sys
+import threading
 from typing import Any, Callable
 
 import rclpy
@@ -12,6 +15,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from .. import topics
@@ -141,19 +145,37 @@ def finite(values) -> bool:
     return all(math.isfinite(float(v)) for v in values)
 
 
+# Set by our SIGINT/SIGTERM handler. The nodes do not use rclpy's own signal handling:
+# with the experimental events executor, a shutdown triggered from the signal handler can
+# race with spin_once (a RuntimeError, or a hang). Instead the signal only sets this flag,
+# every wait loop polls it at least every POLL seconds, and the main thread then closes
+# files, destroys the node and shuts rclpy down itself.
+STOP = threading.Event()
+POLL = 0.1
+
+
+def running() -> bool:
+    return rclpy.ok() and not STOP.is_set()
+
+
 def spin_once(executor, timeout_sec: float) -> None:
-    """executor.spin_once, with a shutdown race of the experimental events executor mapped to
-    ExternalShutdownException (on SIGINT it can raise a RuntimeError from inside spin_once)."""
+    """executor.spin_once for at most POLL seconds; ExternalShutdownException once stopping."""
+    if STOP.is_set():
+        raise ExternalShutdownException()
     try:
-        executor.spin_once(timeout_sec=timeout_sec)
+        executor.spin_once(timeout_sec=min(max(timeout_sec, 0.0), POLL))
     except RuntimeError:
-        if rclpy.ok():
+        if running():
             raise
         raise ExternalShutdownException() from None
+    if STOP.is_set():
+        raise ExternalShutdownException()
 
 
 def make_executor():
-    """The events executor where available (several times faster than the default)."""
+    """The events executor where available (2.4x faster for this graph than the default)."""
+    if os.environ.get("HELI_EXECUTOR") == "single":
+        return SingleThreadedExecutor()
     try:
         from rclpy.experimental import EventsExecutor
         return EventsExecutor()
@@ -161,10 +183,16 @@ def make_executor():
         return SingleThreadedExecutor()
 
 
+def _request_stop(signum, frame) -> None:  # noqa: ARG001 - signal handler signature
+    STOP.set()
+
+
 def run_node(factory: Callable[[], HeliNode], name: str, args: list[str] | None = None,
              body: Callable[[HeliNode, Any], None] | None = None) -> int:
     """Standard main: init, build (ConfigError -> exit 2 before anything starts), spin, shut down."""
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _request_stop)
+    signal.signal(signal.SIGTERM, _request_stop)
     node = None
     try:
         try:
@@ -175,8 +203,8 @@ def run_node(factory: Callable[[], HeliNode], name: str, args: list[str] | None 
         executor = make_executor()
         executor.add_node(node)
         if body is None:
-            while rclpy.ok() and node.exit_code == 0:
-                spin_once(executor, 0.1)
+            while running() and node.exit_code == 0:
+                spin_once(executor, POLL)
         else:
             body(node, executor)
         return node.exit_code

@@ -13,7 +13,6 @@ from __future__ import annotations
 import sys
 import time
 
-import rclpy
 from rclpy.duration import Duration
 from heli_msgs.msg import ActuatorCommand, DisturbanceEstimate, HeliState, RunStatus
 from rosgraph_msgs.msg import Clock
@@ -24,7 +23,7 @@ from heli_sim.plant import Plant
 
 from .. import topics
 from ..config import plant_config_from
-from .common import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, finite, run_node, spin_once
+from .common import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, STOP, HeliNode, finite, run_node, running, spin_once
 from .conversions import command_from_msg, estimate_to_msg, state_to_msg
 
 EXIT_DIVERGED = 3
@@ -110,7 +109,7 @@ class PlantNode(HeliNode):
     def wait_ready(self, executor) -> bool:
         deadline = time.monotonic() + self.timeout
         delay = self.values["start_delay"]
-        while rclpy.ok():
+        while running():
             state_readers = len([p for p in self.peers if p in ("reference", "observer", "controller", "recorder")])
             have = (all(p in self.ready for p in self.peers)
                     and self.state_pub.get_subscription_count() >= state_readers
@@ -137,7 +136,7 @@ class PlantNode(HeliNode):
     def command_for(self, k: int, executor):
         """Lockstep: the valid command stamped t_k, or the last valid one if k's was rejected."""
         deadline = time.monotonic() + self.timeout
-        while rclpy.ok():
+        while running():
             if k in self.cmds:
                 return self.cmds.pop(k)
             if k in self.invalid_for:
@@ -189,7 +188,7 @@ class PlantNode(HeliNode):
 
     def realtime_command(self, k: int, executor):
         due = self.wall0 + (k + 1) * self.dt
-        while rclpy.ok() and time.monotonic() < due and k not in self.cmds:
+        while running() and time.monotonic() < due and k not in self.cmds:
             spin_once(executor, max(0.0, due - time.monotonic()))
         if self.guard is not None and self.guard[0] <= k:
             return None
@@ -208,9 +207,10 @@ class PlantNode(HeliNode):
         self.exit_code = EXIT_DIVERGED
 
     def on_exit(self) -> None:
+        wait = Duration(seconds=0.5 if STOP.is_set() else 2.0)
         for pub in (self.state_pub, self.truth_pub, self.status_pub):
             try:
-                pub.wait_for_all_acked(Duration(seconds=2.0))
+                pub.wait_for_all_acked(wait)
             except Exception:  # noqa: BLE001 - context already shut down
                 pass
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from heli_sim.model import HeliModel
@@ -301,7 +302,6 @@ def model_from(v: dict[str, Any]) -> HeliModel:
 
 def _check_model(v: dict[str, Any], where: str) -> None:
     J = v["model.inertia"]
-    import numpy as np
     Jm = np.array([[J[0], 0, -J[3]], [0, J[1], 0], [-J[3], 0, J[2]]])
     if np.any(np.linalg.eigvalsh(Jm) <= 0):
         raise ConfigError(f"{where}parameter 'model.inertia': {J} is not positive definite")

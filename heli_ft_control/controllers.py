@@ -23,7 +23,6 @@ from .reference import ReferenceSample
 Vec = NDArray[np.float64]
 MODES = ("ft_do", "ft", "bs")
 MODE_CODES = {"ft_do": 0, "ft": 1, "bs": 2}
-E3 = np.array([0.0, 0.0, 1.0])
 
 
 def _sp(x: float, a: float) -> float:

@@ -8,7 +8,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -153,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     modes = list(CONTROLLERS) if args.controller == "all" else [args.controller]
     seeds = args.seeds if args.seeds is not None else [cfg.seed]
     t0 = time.perf_counter()
-    results = run_many(cfg, seeds, modes, min(args.jobs, os.cpu_count() or 1) if args.jobs > 1 else 1)
+    results = run_many(cfg, seeds, modes, args.jobs)
     wall = time.perf_counter() - t0
     print(f"config {cfg.source}; duration {cfg.duration:g} s; control period {cfg.control_period * 1e3:g} ms; "
           f"plant RK4 {cfg.plant.integration_step * 1e3:g} ms; servo lag {cfg.plant.servo_lag:g} s")

@@ -8,15 +8,15 @@ PACKAGE = "heli_ft_control"
 # name -> module:function. Every entry is also installed under lib/heli_ft_control/,
 # which is where `ros2 run heli_ft_control <name>` looks.
 CONSOLE_SCRIPTS = {
-    "simulate": "heli_ft_control.simulate:main",
-    "plant": "heli_ft_control.nodes.plant_node:main",
-    "reference": "heli_ft_control.nodes.reference_node:main",
-    "observer": "heli_ft_control.nodes.observer_node:main",
-    "controller": "heli_ft_control.nodes.controller_node:main",
-    "recorder": "heli_ft_control.nodes.recorder_node:main",
-    "sil": "heli_ft_control.sil:main",
-    "evaluate": "heli_ft_control.evaluate:main",
-    "replay": "heli_ft_control.replay:main",
+    "simulate": "heli_ft_control.cli.simulate:main",
+    "plant": "heli_ft_control.ros.plant_node:main",
+    "reference": "heli_ft_control.ros.reference_node:main",
+    "observer": "heli_ft_control.ros.observer_node:main",
+    "controller": "heli_ft_control.ros.controller_node:main",
+    "recorder": "heli_ft_control.ros.recorder_node:main",
+    "sil": "heli_ft_control.cli.sil:main",
+    "evaluate": "heli_ft_control.cli.evaluate:main",
+    "replay": "heli_ft_control.cli.replay:main",
 }
 
 setup(
@@ -24,7 +24,12 @@ setup(
     version="0.1.0",
     packages=[
         "heli_ft_control",
-        "heli_ft_control.nodes",
+        "heli_ft_control.analysis",
+        "heli_ft_control.bag",
+        "heli_ft_control.cli",
+        "heli_ft_control.control",
+        "heli_ft_control.ros",
+        "heli_ft_control.sim",
         "heli_sim",
     ],
     data_files=[

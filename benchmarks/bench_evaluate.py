@@ -12,8 +12,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from heli_ft_control.bagread import read_run
-from heli_ft_control.domain import graph_environment, lease_domain
+from heli_ft_control.bag.read import read_run
+from heli_ft_control.ros.domain import graph_environment, lease_domain
 
 
 def main() -> None:
@@ -22,7 +22,7 @@ def main() -> None:
     else:
         out = Path(tempfile.mkdtemp(prefix="heli-bench-eval-"))
         with lease_domain() as lease:
-            subprocess.run([sys.executable, "-m", "heli_ft_control.sil", "--controller", "all", "--out", str(out),
+            subprocess.run([sys.executable, "-m", "heli_ft_control.cli.sil", "--controller", "all", "--out", str(out),
                             "--progress", "never"], env=graph_environment(lease.domain_id), check=True,
                            stdout=subprocess.DEVNULL)
         batch = (out / "latest").resolve()
@@ -36,7 +36,7 @@ def main() -> None:
     walls = []
     for i in range(3):
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "heli_ft_control.evaluate", *map(str, bags), "--out",
+        subprocess.run([sys.executable, "-m", "heli_ft_control.cli.evaluate", *map(str, bags), "--out",
                         str(batch / f"bench-eval-{i}")], check=True, stdout=subprocess.DEVNULL)
         walls.append(time.perf_counter() - t0)
     print(f"evaluate, three-controller comparison with all figures: {min(walls):.2f} s wall (best of 3; "

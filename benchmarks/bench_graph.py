@@ -15,9 +15,9 @@ import threading
 import time
 from pathlib import Path
 
-from heli_ft_control.bagread import read_run
+from heli_ft_control.bag.read import read_run
 from heli_ft_control.config import load_run_config
-from heli_ft_control.domain import graph_environment, lease_domain
+from heli_ft_control.ros.domain import graph_environment, lease_domain
 
 TICK = os.sysconf("SC_CLK_TCK")
 NODES = ("plant", "reference", "observer", "controller", "recorder")
@@ -43,7 +43,7 @@ def main() -> None:
     cpu: dict[str, float] = {}
     with lease_domain() as lease:
         env = graph_environment(lease.domain_id)
-        cmd = [sys.executable, "-m", "heli_ft_control.sil", "--controller", args.controller, "--out", str(out),
+        cmd = [sys.executable, "-m", "heli_ft_control.cli.sil", "--controller", args.controller, "--out", str(out),
                "--progress", "never", "--duration", repr(duration)]
         t0 = time.monotonic()
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

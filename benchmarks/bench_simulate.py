@@ -11,9 +11,9 @@ import os
 import platform
 import time
 
-from heli_ft_control.closed_loop import run
+from heli_ft_control.sim.closed_loop import run
 from heli_ft_control.config import load_run_config
-from heli_ft_control.simulate import run_many
+from heli_ft_control.cli.simulate import run_many
 
 
 def main() -> None:

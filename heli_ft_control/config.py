@@ -19,10 +19,10 @@ from heli_sim.model import HeliModel
 from heli_sim.plant import PlantConfig
 from heli_sim.wind import WindConfig
 
-from .controllers import MODES, ControllerConfig
-from .errors import ConfigError
-from .observer import ObserverConfig
-from .reference import ReferenceConfig
+from heli_ft_control.control.controllers import MODES, ControllerConfig
+from heli_ft_control.errors import ConfigError
+from heli_ft_control.control.observer import ObserverConfig
+from heli_ft_control.control.reference import ReferenceConfig
 
 NODES = ("plant", "reference", "observer", "controller", "recorder")
 COMMON = "/**"

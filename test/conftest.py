@@ -17,7 +17,7 @@ assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST", "tests keep D
 @pytest.fixture
 def graph_env():
     """Environment for one test graph: a leased free domain id, loopback discovery."""
-    from heli_ft_control.domain import graph_environment, lease_domain
+    from heli_ft_control.ros.domain import graph_environment, lease_domain
 
     with lease_domain() as lease:
         yield graph_environment(lease.domain_id)

@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from heli_ft_control.controllers import ControllerConfig, TrackingController
-from heli_ft_control.observer import DisturbanceEstimateValue, Hosmdo
-from heli_ft_control.reference import Reference, ReferenceConfig, ReferenceSample
+from heli_ft_control.control.controllers import ControllerConfig, TrackingController
+from heli_ft_control.control.observer import DisturbanceEstimateValue, Hosmdo
+from heli_ft_control.control.reference import Reference, ReferenceConfig, ReferenceSample
 from heli_sim.model import HeliModel, euler_rate_matrix, hover_trim, rotation, skew, spow
 from heli_sim.plant import Plant, PlantConfig
 from heli_sim.wind import WindConfig, WindNoise

@@ -11,13 +11,13 @@ import pytest
 
 from graph_util import batch_of, exe, run_sil, short_config
 from heli_ft_control import topics
-from heli_ft_control.bagread import read_run
-from heli_ft_control.bagwriter import BagWriter
-from heli_ft_control.closed_loop import run
+from heli_ft_control.bag.read import read_run
+from heli_ft_control.bag.write import BagWriter
+from heli_ft_control.sim.closed_loop import run
 from heli_ft_control.config import load_run_config
-from heli_ft_control.figures import FIGURES
+from heli_ft_control.analysis.figures import FIGURES
 from heli_ft_control.metrics import AXES, METRICS
-from heli_ft_control.msgdefs import full_msgdef
+from heli_ft_control.bag.msgdefs import full_msgdef
 
 
 def _typestore():
@@ -70,7 +70,7 @@ def test_synthetic_run_with_known_errors_gives_known_metrics(tmp_path):
 
 @pytest.fixture(scope="module")
 def sil_bag(tmp_path_factory):
-    from heli_ft_control.domain import graph_environment, lease_domain
+    from heli_ft_control.ros.domain import graph_environment, lease_domain
     tmp = tmp_path_factory.mktemp("evalsil")
     cfg = short_config(tmp, seed=2, duration=2.0)
     with lease_domain() as lease:
@@ -107,7 +107,7 @@ def test_evaluate_needs_only_rosbags_numpy_and_matplotlib(sil_bag):
     blocked = ["rclpy", "mcap", "mcap_ros2", "yaml", "heli_msgs", "ament_index_python", "rosgraph_msgs"]
     code = ("import sys\n"
             f"for name in {blocked!r}: sys.modules[name] = None\n"
-            "from heli_ft_control.evaluate import main\n"
+            "from heli_ft_control.cli.evaluate import main\n"
             f"sys.exit(main([{str(bag)!r}, '--out', {str(tmp / 'plain')!r}, '--jobs', '1']))\n")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr

@@ -14,8 +14,8 @@ import pytest
 
 from graph_util import batch_of, exe, node_pids, run_sil, short_config, start_sil
 from heli_ft_control import topics
-from heli_ft_control.bagread import read_run
-from heli_ft_control.closed_loop import run
+from heli_ft_control.bag.read import read_run
+from heli_ft_control.sim.closed_loop import run
 from heli_ft_control.config import load_run_config
 from heli_ft_control.metrics import AXES, METRICS
 
@@ -48,7 +48,7 @@ def _mcap_messages(mcap_file: Path) -> dict[str, list]:
 @pytest.fixture(scope="module")
 def three_runs(tmp_path_factory):
     """sil --controller all on a 2 s scenario; shared by the read-back tests."""
-    from heli_ft_control.domain import graph_environment, lease_domain
+    from heli_ft_control.ros.domain import graph_environment, lease_domain
     tmp = tmp_path_factory.mktemp("sil")
     cfg = short_config(tmp, seed=3, duration=2.0)
     with lease_domain() as lease:
@@ -99,7 +99,7 @@ def test_bag_embeds_how_it_was_made(three_runs):
 @pytest.mark.parametrize("mode", ["ft_do", "ft", "bs"])
 def test_lockstep_metrics_equal_simulate(three_runs, mode):
     _, batch, cfg = three_runs
-    from heli_ft_control.report import run_metrics
+    from heli_ft_control.analysis.report import run_metrics
     bag = read_run(batch / mode)
     sim = run(load_run_config(cfg), mode)
     assert np.array_equal(bag.t, sim.t)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from heli_ft_control.closed_loop import run
+from heli_ft_control.sim.closed_loop import run
 from heli_ft_control.config import load_run_config
 from heli_ft_control.metrics import AXES, METRICS
 

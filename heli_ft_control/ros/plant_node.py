@@ -21,10 +21,10 @@ from std_msgs.msg import String
 from heli_sim.errors import Diverged
 from heli_sim.plant import Plant
 
-from .. import topics
-from ..config import plant_config_from
-from .common import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, STOP, HeliNode, finite, run_node, running, spin_once
-from .conversions import command_from_msg, estimate_to_msg, state_to_msg
+from heli_ft_control import topics
+from heli_ft_control.config import plant_config_from
+from heli_ft_control.ros.common import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, STOP, HeliNode, finite, run_node, running, spin_once
+from heli_ft_control.ros.conversions import command_from_msg, estimate_to_msg, state_to_msg
 
 EXIT_DIVERGED = 3
 EXIT_FAILED = 4

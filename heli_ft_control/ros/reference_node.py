@@ -12,12 +12,12 @@ import sys
 
 from heli_msgs.msg import HeliState, TrajectoryReference
 
-from .. import topics
-from ..config import reference_config_from
-from ..reference import Reference
-from ..bagwriter import header_stamp_ns
-from .common import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, run_node
-from .conversions import reference_to_msg
+from heli_ft_control import topics
+from heli_ft_control.config import reference_config_from
+from heli_ft_control.control.reference import Reference
+from heli_ft_control.bag.write import header_stamp_ns
+from heli_ft_control.ros.common import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, run_node
+from heli_ft_control.ros.conversions import reference_to_msg
 
 AHEAD = 200
 

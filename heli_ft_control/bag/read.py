@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from . import topics
-from .errors import BagError
+from heli_ft_control import topics
+from heli_ft_control.errors import BagError
 
 # the last /heli/status of a bag; a bag whose last report is RUNNING was cut short
 RUN_STATES = {0: "incomplete", 1: "finished", 2: "diverged", 3: "failed"}
@@ -98,7 +98,7 @@ def read_run(path: str | Path, control_period: float | None = None, topics_wante
     """Load one run. Raises BagError saying what is missing when the bag is not a run bag."""
     from rosbags.highlevel import AnyReader
 
-    from .fastcdr import Decoder, plan_for
+    from heli_ft_control.bag.cdr import Decoder, plan_for
 
     path = _resolve(Path(path))
     meta_all = _mcap_metadata(path)

@@ -22,12 +22,12 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
-from .bagread import read_run
-from .config import COMMON, default_config_path, load_run_config, read_param_file, write_param_file
-from .controllers import MODES
-from .domain import graph_environment, lease_domain
-from .errors import BagError, ConfigError
-from .report import comparison, console_table, write_tables
+from heli_ft_control.bag.read import read_run
+from heli_ft_control.config import COMMON, default_config_path, load_run_config, read_param_file, write_param_file
+from heli_ft_control.control.controllers import MODES
+from heli_ft_control.ros.domain import graph_environment, lease_domain
+from heli_ft_control.errors import BagError, ConfigError
+from heli_ft_control.analysis.report import comparison, console_table, write_tables
 
 NODES = ("reference", "observer", "controller", "recorder", "plant")
 EXIT_CODES = {0: "finished", 3: "diverged", 4: "failed"}
@@ -53,7 +53,7 @@ def executable(name: str) -> list[str]:
             return [str(exe)]
     except Exception:  # noqa: BLE001 - no ament index
         pass
-    return [sys.executable, "-m", f"heli_ft_control.nodes.{name}_node"]
+    return [sys.executable, "-m", f"heli_ft_control.ros.{name}_node"]
 
 
 def git_commit() -> str:
@@ -115,8 +115,8 @@ class StatusWatcher:
         from heli_msgs.msg import RunStatus
         from rclpy.context import Context
 
-        from . import topics
-        from .nodes.common import LATCHED_QOS
+        from heli_ft_control import topics
+        from heli_ft_control.ros.common import LATCHED_QOS
         self.rclpy = rclpy
         self.context = Context()
         from rclpy.signals import SignalHandlerOptions

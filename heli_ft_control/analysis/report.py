@@ -6,8 +6,8 @@ import io
 import json
 from pathlib import Path
 
-from .bagread import RunData
-from .metrics import AXES, CONTROLLER_LABELS, METRIC_LABELS, METRICS, PAPER_TABLE2, format_table, ordering_holds, tracking_metrics
+from heli_ft_control.bag.read import RunData
+from heli_ft_control.metrics import AXES, CONTROLLER_LABELS, METRIC_LABELS, METRICS, PAPER_TABLE2, format_table, ordering_holds, tracking_metrics
 
 
 def run_metrics(run: RunData) -> dict:

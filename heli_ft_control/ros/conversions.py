@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 from heli_msgs.msg import ActuatorCommand, ControllerDiagnostics, DisturbanceEstimate, HeliState, TrajectoryReference
 
-from ..observer import DisturbanceEstimateValue
-from ..reference import ReferenceSample
+from heli_ft_control.control.observer import DisturbanceEstimateValue
+from heli_ft_control.control.reference import ReferenceSample
 
 
 def state_to_msg(msg: HeliState, s: dict, step: int) -> HeliState:

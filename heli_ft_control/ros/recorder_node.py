@@ -18,11 +18,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from heli_msgs.msg import RunStatus
 
-from .. import __version__, topics
-from ..bagwriter import BagWriter, header_stamp_ns, qos_to_yaml
-from ..errors import ConfigError
-from ..msgdefs import full_msgdef, type_hash
-from .common import LATCHED_QOS, LOCKSTEP_QOS, HeliNode, run_node
+from heli_ft_control import __version__, topics
+from heli_ft_control.bag.write import BagWriter, header_stamp_ns, qos_to_yaml
+from heli_ft_control.errors import ConfigError
+from heli_ft_control.bag.msgdefs import full_msgdef, type_hash
+from heli_ft_control.ros.common import LATCHED_QOS, LOCKSTEP_QOS, HeliNode, run_node
 
 RECORDER_CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
                                 reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)

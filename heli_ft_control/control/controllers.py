@@ -17,8 +17,8 @@ from numpy.typing import NDArray
 from heli_sim.errors import Diverged
 from heli_sim.model import HeliModel
 
-from .observer import DisturbanceEstimateValue
-from .reference import ReferenceSample
+from heli_ft_control.control.observer import DisturbanceEstimateValue
+from heli_ft_control.control.reference import ReferenceSample
 
 Vec = NDArray[np.float64]
 MODES = ("ft_do", "ft", "bs")

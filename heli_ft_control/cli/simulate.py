@@ -16,10 +16,10 @@ from dataclasses import replace
 import numpy as np
 
 
-from .closed_loop import run
-from .config import RunConfig, load_run_config
-from .errors import ConfigError
-from .metrics import AXES, CONTROLLER_LABELS, CONTROLLERS, METRIC_LABELS, METRICS, PAPER_TABLE2, format_table, ordering_holds
+from heli_ft_control.sim.closed_loop import run
+from heli_ft_control.config import RunConfig, load_run_config
+from heli_ft_control.errors import ConfigError
+from heli_ft_control.metrics import AXES, CONTROLLER_LABELS, CONTROLLERS, METRIC_LABELS, METRICS, PAPER_TABLE2, format_table, ordering_holds
 
 
 def parse_seeds(text: str) -> list[int]:

@@ -23,9 +23,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from . import topics
-from .bagwriter import BagWriter, header_stamp_ns
-from .errors import BagError
+from heli_ft_control import topics
+from heli_ft_control.bag.write import BagWriter, header_stamp_ns
+from heli_ft_control.errors import BagError
 
 
 def _msg_class(ros_type: str):
@@ -65,7 +65,7 @@ def play(args) -> int:
     from rclpy.duration import Duration
     from rosgraph_msgs.msg import Clock
 
-    from .nodes.common import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS
+    from heli_ft_control.ros.common import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS
 
     path = Path(args.bag)
     wanted = set(args.topics) if args.topics else None
@@ -147,10 +147,10 @@ def observer_eval(args) -> int:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
-    from .bagread import _mcap_metadata
-    from .domain import graph_environment, lease_domain
-    from .nodes.common import LATCHED_QOS, LOCKSTEP_QOS
-    from .sil import executable
+    from heli_ft_control.bag.read import _mcap_metadata
+    from heli_ft_control.ros.domain import graph_environment, lease_domain
+    from heli_ft_control.ros.common import LATCHED_QOS, LOCKSTEP_QOS
+    from heli_ft_control.cli.sil import executable
 
     src = Path(args.bag).resolve()
     keep = {topics.STATE, topics.COMMAND, topics.TRUTH, topics.REFERENCE, topics.STATUS, topics.ESTIMATE}
@@ -170,7 +170,7 @@ def observer_eval(args) -> int:
     else:
         print(f"replay: error: {src} does not embed its parameters; give --params-file", file=sys.stderr)
         return 2
-    from .config import ConfigError, load_run_config
+    from heli_ft_control.config import ConfigError, load_run_config
     try:
         cfg = load_run_config(params)
     except ConfigError as exc:

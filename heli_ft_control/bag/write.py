@@ -16,7 +16,7 @@ from pathlib import Path
 import yaml
 from mcap.writer import CompressionType, Writer
 
-from . import __version__
+from heli_ft_control import __version__
 
 
 @dataclass

@@ -11,9 +11,9 @@ matplotlib.rcParams["path.simplify_threshold"] = 0.5
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from . import topics  # noqa: E402
-from .bagread import RunData  # noqa: E402
-from .metrics import CONTROLLER_LABELS  # noqa: E402
+from heli_ft_control import topics  # noqa: E402
+from heli_ft_control.bag.read import RunData  # noqa: E402
+from heli_ft_control.metrics import CONTROLLER_LABELS  # noqa: E402
 
 COLORS = {"ft_do": "tab:red", "ft": "tab:blue", "bs": "tab:green"}
 

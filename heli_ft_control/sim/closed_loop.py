@@ -15,11 +15,11 @@ from numpy.typing import NDArray
 from heli_sim.errors import Diverged
 from heli_sim.plant import Plant
 
-from .config import RunConfig
-from .controllers import TrackingController
-from .metrics import tracking_metrics
-from .observer import DisturbanceObserver
-from .reference import Reference
+from heli_ft_control.config import RunConfig
+from heli_ft_control.control.controllers import TrackingController
+from heli_ft_control.metrics import tracking_metrics
+from heli_ft_control.control.observer import DisturbanceObserver
+from heli_ft_control.control.reference import Reference
 
 
 @dataclass

@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import topics
-from .bagread import RunData, read_run
-from .errors import BagError
-from .report import comparison, console_table, write_tables
+from heli_ft_control import topics
+from heli_ft_control.bag.read import RunData, read_run
+from heli_ft_control.errors import BagError
+from heli_ft_control.analysis.report import comparison, console_table, write_tables
 
 CHANNELS = ("dF_x", "dF_y", "dF_z", "dM_x", "dM_y", "dM_z")
 
@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{label}: rejected commands {r['rejected_commands']}, saturated steps {r['saturated_steps']}, "
                   f"guard trips {r['guard_trips']}")
     if not args.no_figures:
-        from .figures import FIGURES, draw_all
+        from heli_ft_control.analysis.figures import FIGURES, draw_all
         if args.jobs > 1:
             groups = [set(FIGURES[0::2]), set(FIGURES[1::2])]
             with ProcessPoolExecutor(max_workers=2) as pool:

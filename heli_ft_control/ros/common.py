@@ -18,9 +18,9 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
-from .. import topics
-from ..config import ROS_BUILTIN, check_value, common_check, node_params
-from ..errors import ConfigError
+from heli_ft_control import topics
+from heli_ft_control.config import ROS_BUILTIN, check_value, common_check, node_params
+from heli_ft_control.errors import ConfigError
 
 LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
                           reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -133,8 +133,8 @@ class HeliNode(Node):
 def raw_decoder(ros_type: str):
     """Decode raw CDR of ``ros_type`` into a flat dict (fastcdr): cheaper than rclpy's
     deserialization into message objects on the per-step hot path."""
-    from ..fastcdr import Decoder, plan_for
-    from ..msgdefs import full_msgdef
+    from heli_ft_control.bag.cdr import Decoder, plan_for
+    from heli_ft_control.bag.msgdefs import full_msgdef
     plan = plan_for(full_msgdef(ros_type))
     if plan is None:
         raise RuntimeError(f"{ros_type} is not a flat message")

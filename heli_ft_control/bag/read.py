@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from heli_ft_control import topics
 from heli_ft_control.errors import BagError
+from heli_ft_control.stamps import period_ns, step_of_ns
 
 # the last /heli/status of a bag; a bag whose last report is RUNNING was cut short
 RUN_STATES = {0: "incomplete", 1: "finished", 2: "diverged", 3: "failed"}
@@ -52,7 +53,7 @@ def _resolve(path: Path) -> Path:
     return path
 
 
-def _mcap_metadata(path: Path) -> dict[str, dict[str, str]]:
+def read_metadata(path: Path) -> dict[str, dict[str, str]]:
     """MCAP metadata records of the bag's .mcap file(s) ({} if unreadable or mcap is not installed)."""
     try:
         from mcap.reader import make_reader
@@ -101,7 +102,7 @@ def read_run(path: str | Path, control_period: float | None = None, topics_wante
     from heli_ft_control.bag.cdr import Decoder, plan_for
 
     path = _resolve(Path(path))
-    meta_all = _mcap_metadata(path)
+    meta_all = read_metadata(path)
     meta = meta_all.get("heli_ft_control", {})
     wanted = [t for t in topics.RECORDED if t != topics.CLOCK] if topics_wanted is None else list(topics_wanted)
     msgs: dict[str, list] = {t: [] for t in wanted}
@@ -136,10 +137,10 @@ def read_run(path: str | Path, control_period: float | None = None, topics_wante
             dt = (s1["header"] - s0["header"]) / 1e9 / max(1, s1["step"] - s0["step"])
         else:
             raise BagError(f"{path}: no control_period in the bag's metadata and too few states to infer it")
-    dt_ns = int(round(dt * 1e9))
+    dt_ns = period_ns(dt)
     step = np.array([int(m["step"]) for m in states], dtype=np.int64)
     t = step * dt
-    ref_by_k = {int(round(m["header"] / dt_ns)): m["position"] for m in msgs.get(topics.REFERENCE, [])}
+    ref_by_k = {step_of_ns(m["header"], dt_ns): m["position"] for m in msgs.get(topics.REFERENCE, [])}
     reference = np.array([ref_by_k.get(int(k), (np.nan,) * 3) for k in step], dtype=float)
     run = RunData(path=path, meta=meta, control_period=dt, mode=meta.get("controller_mode", ""),
                   seed=int(meta["seed"]) if meta.get("seed", "").isdigit() else None,
@@ -153,7 +154,7 @@ def read_run(path: str | Path, control_period: float | None = None, topics_wante
         ms = msgs.get(topic)
         if not ms:
             continue
-        d = {"t": np.array([round(m["header"] / dt_ns) for m in ms], dtype=float) * dt}
+        d = {"t": np.array([step_of_ns(m["header"], dt_ns) for m in ms], dtype=float) * dt}
         for f in fields:
             d[f] = np.array([m[f] for m in ms], dtype=float)
         run.series[topic] = d

@@ -9,7 +9,6 @@ chunk being filled; ``close`` writes the summary and metadata.yaml.
 from __future__ import annotations
 
 import os
-import struct
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,13 +25,6 @@ class _Topic:
     qos_yaml: str
     type_hash: str
     count: int = 0
-
-
-def header_stamp_ns(data: bytes) -> int:
-    """Stamp of a CDR message whose first field is a Header or a builtin_interfaces/Time."""
-    little = data[1] == 1
-    sec, nsec = struct.unpack_from("<iI" if little else ">iI", data, 4)
-    return sec * 1_000_000_000 + nsec
 
 
 class BagWriter:

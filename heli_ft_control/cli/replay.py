@@ -17,14 +17,14 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 from heli_ft_control import topics
-from heli_ft_control.bag.write import BagWriter, header_stamp_ns
+from heli_ft_control.bag.write import BagWriter
+from heli_ft_control.stamps import header_stamp_ns, period_ns, step_of_cdr
 from heli_ft_control.errors import BagError
 
 
@@ -65,7 +65,7 @@ def play(args) -> int:
     from rclpy.duration import Duration
     from rosgraph_msgs.msg import Clock
 
-    from heli_ft_control.ros.common import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS
+    from heli_ft_control.ros.qos import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS
 
     path = Path(args.bag)
     wanted = set(args.topics) if args.topics else None
@@ -147,10 +147,10 @@ def observer_eval(args) -> int:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
-    from heli_ft_control.bag.read import _mcap_metadata
+    from heli_ft_control.bag.read import read_metadata
     from heli_ft_control.ros.domain import graph_environment, lease_domain
-    from heli_ft_control.ros.common import LATCHED_QOS, LOCKSTEP_QOS
-    from heli_ft_control.cli.sil import executable
+    from heli_ft_control.ros.qos import LATCHED_QOS, LOCKSTEP_QOS
+    from heli_ft_control.ros.graph import NodeProcesses
 
     src = Path(args.bag).resolve()
     keep = {topics.STATE, topics.COMMAND, topics.TRUTH, topics.REFERENCE, topics.STATUS, topics.ESTIMATE}
@@ -160,7 +160,7 @@ def observer_eval(args) -> int:
             print(f"replay: error: {src}: --observer-eval needs topic {needed}, which the bag does not have",
                   file=sys.stderr)
             return 2
-    meta = _mcap_metadata(src).get("heli_ft_control", {})
+    meta = read_metadata(src).get("heli_ft_control", {})
     tmp = tempfile.TemporaryDirectory(prefix="heli-observer-eval-")
     if args.params_file:
         params = Path(args.params_file).resolve()
@@ -176,9 +176,9 @@ def observer_eval(args) -> int:
     except ConfigError as exc:
         print(f"replay: error: {exc}", file=sys.stderr)
         return 2
-    dt_ns = int(round(cfg.control_period * 1e9))
+    dt_ns = period_ns(cfg.control_period)
     states = [(ts, raw) for topic, ts, raw, _ in msgs if topic == topics.STATE]
-    cmds = {int(round(header_stamp_ns(raw) / dt_ns)): raw for topic, _, raw, _ in msgs if topic == topics.COMMAND}
+    cmds = {step_of_cdr(raw, dt_ns): raw for topic, _, raw, _ in msgs if topic == topics.COMMAND}
     name = src.name if src.is_dir() else src.stem
     out_dir = Path(args.out).resolve() if args.out else src.parent
     folder = out_dir / f"{name}-observer-eval"
@@ -188,9 +188,8 @@ def observer_eval(args) -> int:
         folder = out_dir / f"{name}-observer-eval-{n}"
     lease = lease_domain()
     env = graph_environment(lease.domain_id)
-    log = open(Path(tmp.name) / "observer.log", "w", encoding="utf-8")
-    proc = subprocess.Popen(executable("observer") + ["--ros-args", "--params-file", str(params)], env=env,
-                            stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    nodes = NodeProcesses(Path(tmp.name), env)
+    proc = nodes.start("observer", params)
     from rclpy.context import Context
     ctx = Context()
     rclpy.init(context=ctx, domain_id=lease.domain_id)
@@ -203,7 +202,7 @@ def observer_eval(args) -> int:
     new_est: dict[int, bytes] = {}
     ready: set[str] = set()
     node.create_subscription(_msg_class("heli_msgs/msg/DisturbanceEstimate"), topics.ESTIMATE,
-                             lambda raw: new_est.setdefault(int(round(header_stamp_ns(raw) / dt_ns)), bytes(raw)),
+                             lambda raw: new_est.setdefault(step_of_cdr(raw, dt_ns), bytes(raw)),
                              sub_qos, raw=True)
     node.create_subscription(String, topics.READY, lambda m: ready.add(m.data), LATCHED_QOS)
     state_pub = node.create_publisher(_msg_class(info[topics.STATE][0]), topics.STATE, LOCKSTEP_QOS)
@@ -215,14 +214,14 @@ def observer_eval(args) -> int:
             ex.spin_once(timeout_sec=0.05)
             if proc.poll() is not None:
                 print(f"replay: error: the observer node exited ({proc.returncode}); see its log:\n"
-                      + (Path(tmp.name) / "observer.log").read_text()[-2000:], file=sys.stderr)
+                      + nodes.log("observer").read_text()[-2000:], file=sys.stderr)
                 return 1
             if time.monotonic() > deadline:
                 print("replay: error: the observer node did not report ready within 30 s", file=sys.stderr)
                 return 1
         t0 = time.monotonic()
         for ts, raw in states:
-            k = int(round(header_stamp_ns(raw) / dt_ns))
+            k = step_of_cdr(raw, dt_ns)
             if k > 0 and (k - 1) in cmds:
                 cmd_pub.publish(cmds[k - 1])
             state_pub.publish(raw)
@@ -245,7 +244,7 @@ def observer_eval(args) -> int:
                                                 "config_yaml": params.read_text(), "config_file": str(params)})
         writer.custom.update({"observer_eval_of": str(src)})
         writer.close()
-        old = {int(round(header_stamp_ns(raw) / dt_ns)): raw for topic, _, raw, _ in msgs if topic == topics.ESTIMATE}
+        old = {step_of_cdr(raw, dt_ns): raw for topic, _, raw, _ in msgs if topic == topics.ESTIMATE}
         same = sum(1 for k, raw in new_est.items() if old.get(k) == raw)
         print(f"replay: observer re-evaluated on {len(states)} recorded steps in {wall:.2f} s; "
               f"{same} of {len(new_est)} estimates identical to the recorded ones", flush=True)
@@ -255,12 +254,8 @@ def observer_eval(args) -> int:
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-        log.close()
+        for e in nodes.stop(timeout=10.0):
+            print(f"replay: {e}", file=sys.stderr)
         lease.release()
         tmp.cleanup()
 

@@ -1,7 +1,7 @@
 """``sil``: start the whole graph for one controller (or all three, one after the other).
 
 sil [--controller ft_do|ft|bs|all] [--seed N] [--config FILE] [--duration S] [--out DIR]
-    [--realtime] [--timeout S] [--quiet]
+    [--realtime] [--timeout S] [--progress auto|always|never]
 
 Each graph runs on its own free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set) with
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (unless set). Runs land in
@@ -18,7 +18,6 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -26,37 +25,13 @@ from heli_ft_control.bag.read import read_run
 from heli_ft_control.config import COMMON, default_config_path, load_run_config, read_param_file, write_param_file
 from heli_ft_control.control.controllers import MODES
 from heli_ft_control.ros.domain import graph_environment, lease_domain
+from heli_ft_control.ros.graph import RunOutcome, run_graph
 from heli_ft_control.errors import BagError, ConfigError
 from heli_ft_control.analysis.report import comparison, console_table, write_tables
 
-NODES = ("reference", "observer", "controller", "recorder", "plant")
-EXIT_CODES = {0: "finished", 3: "diverged", 4: "failed"}
-
-
-@dataclass
-class RunOutcome:
-    mode: str
-    folder: Path
-    status: str = "unknown"
-    message: str = ""
-    wall: float = 0.0
-    sim: float = 0.0
-    node_errors: list[str] = field(default_factory=list)
-
-
-def executable(name: str) -> list[str]:
-    """How to start node ``name``: the installed executable (ros2 run layout), else python -m."""
-    try:
-        from ament_index_python.packages import get_package_prefix
-        exe = Path(get_package_prefix("heli_ft_control")) / "lib" / "heli_ft_control" / name
-        if exe.is_file():
-            return [str(exe)]
-    except Exception:  # noqa: BLE001 - no ament index
-        pass
-    return [sys.executable, "-m", f"heli_ft_control.ros.{name}_node"]
-
 
 def git_commit() -> str:
+    """The package's git commit (recorded in the bag), or '' outside a checkout."""
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
                              cwd=Path(__file__).resolve().parent)
@@ -65,27 +40,9 @@ def git_commit() -> str:
         return ""
 
 
-def signal_name(code: int) -> str:
-    if code < 0:
-        try:
-            return f"killed by signal {signal.Signals(-code).name}"
-        except ValueError:
-            return f"killed by signal {-code}"
-    return f"exit code {code}"
-
-
-def last_error_line(log: Path) -> str:
-    try:
-        lines = [ln.strip() for ln in log.read_text(errors="replace").splitlines() if ln.strip()]
-    except OSError:
-        return ""
-    for ln in reversed(lines):
-        if "error" in ln.lower() or "Error" in ln:
-            return ln[:300]
-    return lines[-1][:300] if lines else ""
-
-
 class Progress:
+    """One-line progress bar on stderr (simulated time and real-time factor)."""
+
     def __init__(self, when: str, label: str, duration: float) -> None:
         self.enabled = when == "always" or (when == "auto" and sys.stderr.isatty())
         self.label = label
@@ -107,43 +64,8 @@ class Progress:
             sys.stderr.write("\n")
 
 
-class StatusWatcher:
-    """A tiny rclpy node on the graph's domain that follows /heli/status for the progress bar."""
-
-    def __init__(self, domain_id: int) -> None:
-        import rclpy
-        from heli_msgs.msg import RunStatus
-        from rclpy.context import Context
-
-        from heli_ft_control import topics
-        from heli_ft_control.ros.common import LATCHED_QOS
-        self.rclpy = rclpy
-        self.context = Context()
-        from rclpy.signals import SignalHandlerOptions
-        # the launcher handles SIGINT/SIGTERM itself (it stops the graph in order)
-        rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node("sil_status", context=self.context)
-        self.status = None
-        self.node.create_subscription(RunStatus, topics.STATUS, self._cb, LATCHED_QOS)
-        from rclpy.executors import SingleThreadedExecutor
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-
-    def _cb(self, msg) -> None:
-        self.status = msg
-
-    def spin(self, timeout: float) -> None:
-        self.executor.spin_once(timeout_sec=timeout)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.context)
-
-
-def run_graph(mode: str, args, cfg_path: Path, batch: Path, env: dict, domain: int, interrupted: list) -> RunOutcome:
-    out = RunOutcome(mode=mode, folder=batch / mode)
-    logs = batch / "logs" / mode
+def run_params(mode: str, args, cfg_path: Path, batch: Path, logs: Path) -> Path:
+    """Write the run's merged parameter file (rcl lets a params file win over -p)."""
     logs.mkdir(parents=True, exist_ok=True)
     overrides = {
         COMMON: {"use_sim_time": True},
@@ -163,76 +85,7 @@ def run_graph(mode: str, args, cfg_path: Path, batch: Path, env: dict, domain: i
     run_params = logs / "params.yaml"
     overrides["recorder"]["config_file"] = str(run_params)
     write_param_file(read_param_file(cfg_path), overrides, run_params)
-    ros_args = ["--ros-args", "--params-file", str(run_params)]
-    procs: dict[str, subprocess.Popen] = {}
-    files = {}
-    watcher = None
-    t0 = time.monotonic()
-    cfg = load_run_config(run_params)
-    duration = cfg.duration
-    progress = Progress(args.progress, mode, duration)
-    try:
-        for name in NODES:
-            files[name] = open(logs / f"{name}.log", "w", encoding="utf-8")
-            procs[name] = subprocess.Popen(executable(name) + ros_args, env=env, stdin=subprocess.DEVNULL,
-                                           stdout=files[name], stderr=subprocess.STDOUT)
-        watcher = StatusWatcher(domain)
-        plant_code = None
-        while True:
-            watcher.spin(0.1)
-            st = watcher.status
-            if st is not None and st.wall_time > 0:
-                progress.update(st.sim_time, st.wall_time)
-            if interrupted:
-                out.status, out.message = "interrupted", "interrupted by the user (Ctrl-C)"
-                break
-            dead = [(n, p.returncode) for n, p in procs.items() if n != "plant" and p.poll() is not None]
-            if dead and procs["plant"].poll() is None:
-                n, code = dead[0]
-                why = last_error_line(logs / f"{n}.log")
-                out.status = "failed"
-                out.message = f"node '{n}' died ({signal_name(code)}) during the run" + (f": {why}" if why else "")
-                break
-            plant_code = procs["plant"].poll()
-            if plant_code is not None:
-                break
-        if plant_code is not None:
-            out.status = EXIT_CODES.get(plant_code, "failed")
-            if out.status == "finished":
-                out.message = "finished"
-            elif out.status == "diverged":
-                out.message = (st.reason if st is not None and st.reason else last_error_line(logs / "plant.log"))
-            else:
-                why = (st.reason if st is not None and st.state == 3 and st.reason else last_error_line(logs / "plant.log"))
-                out.message = f"node 'plant' ended with {signal_name(plant_code)}" + (f": {why}" if why else "")
-            # the recorder closes the bag by itself once the graph is quiet after the final status
-            deadline = time.monotonic() + 30.0
-            while (not (out.folder / "metadata.yaml").exists() and procs["recorder"].poll() is None
-                   and time.monotonic() < deadline and not interrupted):
-                time.sleep(0.05)
-        if st is not None:
-            out.sim, out.wall = st.sim_time, st.wall_time
-    finally:
-        progress.close()
-        for name, p in procs.items():
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for name, p in procs.items():
-            try:
-                p.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-                out.node_errors.append(f"node '{name}' did not stop on SIGINT and was killed")
-        for f in files.values():
-            f.close()
-        if watcher is not None:
-            watcher.close()
-    if procs.get("recorder") is not None and procs["recorder"].returncode not in (0, None):
-        out.node_errors.append(f"node 'recorder' ended with {signal_name(procs['recorder'].returncode)}: "
-                               f"{last_error_line(logs / 'recorder.log')}")
-    out.wall = out.wall or (time.monotonic() - t0)
-    return out
+    return run_params
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -300,7 +153,13 @@ def main(argv: list[str] | None = None) -> int:
                 env = graph_environment(domain)
                 print(f"sil: {mode}: seed {seed}, ROS_DOMAIN_ID {domain}, "
                       f"discovery {env['ROS_AUTOMATIC_DISCOVERY_RANGE']}, bag {batch / mode}", flush=True)
-                oc = run_graph(mode, args, cfg_path, batch, env, domain, interrupted)
+                logs = batch / "logs" / mode
+                params = run_params(mode, args, cfg_path, batch, logs)
+                progress = Progress(args.progress, mode, load_run_config(params).duration)
+                try:
+                    oc = run_graph(mode, params, batch / mode, logs, env, domain, interrupted, progress.update)
+                finally:
+                    progress.close()
             finally:
                 if lease is not None:
                     lease.release()

@@ -1,4 +1,4 @@
-"""Shared plumbing of the nodes: QoS, parameter declaration from the schema, stamps, main()."""
+"""Shared plumbing of the nodes: parameter declaration from the schema, stamps, input checks, main()."""
 from __future__ import annotations
 
 import math
@@ -14,25 +14,14 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from heli_ft_control import topics
 from heli_ft_control.config import ROS_BUILTIN, check_value, common_check, node_params
 from heli_ft_control.errors import ConfigError
-
-LOCKSTEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
-                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# Subscriptions of the nodes: volatile, so any reliable publisher matches (a user's tool
-# included); the publishers above offer transient-local for the recorder's late joins.
-LOCKSTEP_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
-                              reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
+from heli_ft_control.ros.qos import LATCHED_QOS
+from heli_ft_control.stamps import NS_PER_S, period_ns, split_ns, step_ns, step_of_ns
 
 # Inputs with any value beyond this magnitude are rejected as out of range (no physical
 # state, reference, estimate or command of this testbed comes near it).
@@ -80,16 +69,14 @@ class HeliNode(Node):
 
     @property
     def dt_ns(self) -> int:
-        return int(round(self.values["control_period"] * 1e9))
+        return period_ns(self.values["control_period"])
 
     def step_of(self, stamp) -> int:
         """Lockstep index of a header stamp (t_k = k * control_period)."""
-        ns = stamp.sec * 1_000_000_000 + stamp.nanosec
-        return int(round(ns / self.dt_ns))
+        return step_of_ns(stamp.sec * NS_PER_S + stamp.nanosec, self.dt_ns)
 
     def stamp_of(self, k: int, stamp) -> None:
-        ns = k * self.dt_ns
-        stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
+        stamp.sec, stamp.nanosec = split_ns(step_ns(k, self.dt_ns))
 
     def wall_timer(self, period: float, callback):
         """A timer on the steady clock: fires even before /clock starts under use_sim_time."""
@@ -114,7 +101,7 @@ class HeliNode(Node):
     def decode_checked(self, decoder, raw: bytes, values, what: str):
         """(step, fields) of a raw message, or (None, None) if a value is NaN/Inf (rejected, counted)."""
         d = decoder(raw)
-        k = int(d["step"]) if "step" in d else int(round(d["header"] / self.dt_ns))
+        k = int(d["step"]) if "step" in d else step_of_ns(d["header"], self.dt_ns)
         vals = values(d)
         if not finite(vals):
             self.reject(f"{what} of step {k}: not finite")

@@ -17,7 +17,8 @@ from heli_sim.errors import Diverged
 from heli_ft_control import topics
 from heli_ft_control.config import controller_config_from, model_from
 from heli_ft_control.control.controllers import MODE_CODES, TrackingController
-from heli_ft_control.ros.common import LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, raw_decoder, run_node
+from heli_ft_control.ros.common import HeliNode, raw_decoder, run_node
+from heli_ft_control.ros.qos import LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
 from heli_ft_control.ros.conversions import (command_to_msg, diagnostics_to_msg, estimate_from_dict, estimate_values,
                           reference_from_dict, reference_values, state_from_dict, state_values)
 

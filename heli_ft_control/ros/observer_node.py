@@ -13,7 +13,8 @@ from heli_msgs.msg import ActuatorCommand, DisturbanceEstimate, HeliState
 from heli_ft_control import topics
 from heli_ft_control.config import model_from, observer_config_from
 from heli_ft_control.control.observer import DisturbanceObserver
-from heli_ft_control.ros.common import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, raw_decoder, run_node
+from heli_ft_control.ros.common import HeliNode, raw_decoder, run_node
+from heli_ft_control.ros.qos import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
 from heli_ft_control.ros.conversions import command_from_dict, estimate_to_msg, state_from_dict, state_values
 
 

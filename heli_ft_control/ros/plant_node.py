@@ -23,7 +23,8 @@ from heli_sim.plant import Plant
 
 from heli_ft_control import topics
 from heli_ft_control.config import plant_config_from
-from heli_ft_control.ros.common import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, STOP, HeliNode, finite, run_node, running, spin_once
+from heli_ft_control.ros.common import STOP, HeliNode, finite, run_node, running, spin_once
+from heli_ft_control.ros.qos import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
 from heli_ft_control.ros.conversions import command_from_msg, estimate_to_msg, state_to_msg
 
 EXIT_DIVERGED = 3

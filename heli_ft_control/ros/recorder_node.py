@@ -19,10 +19,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from heli_msgs.msg import RunStatus
 
 from heli_ft_control import __version__, topics
-from heli_ft_control.bag.write import BagWriter, header_stamp_ns, qos_to_yaml
+from heli_ft_control.bag.write import BagWriter, qos_to_yaml
+from heli_ft_control.stamps import header_stamp_ns
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.bag.msgdefs import full_msgdef, type_hash
-from heli_ft_control.ros.common import LATCHED_QOS, LOCKSTEP_QOS, HeliNode, run_node
+from heli_ft_control.ros.common import HeliNode, run_node
+from heli_ft_control.ros.qos import LATCHED_QOS, LOCKSTEP_QOS
 
 RECORDER_CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
                                 reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)

@@ -15,8 +15,9 @@ from heli_msgs.msg import HeliState, TrajectoryReference
 from heli_ft_control import topics
 from heli_ft_control.config import reference_config_from
 from heli_ft_control.control.reference import Reference
-from heli_ft_control.bag.write import header_stamp_ns
-from heli_ft_control.ros.common import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, run_node
+from heli_ft_control.stamps import step_of_cdr
+from heli_ft_control.ros.common import HeliNode, run_node
+from heli_ft_control.ros.qos import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
 from heli_ft_control.ros.conversions import reference_to_msg
 
 AHEAD = 200
@@ -41,7 +42,7 @@ class ReferenceNode(HeliNode):
             self.next_k += 1
 
     def on_state(self, raw: bytes) -> None:
-        k = int(round(header_stamp_ns(raw) / self.dt_ns))
+        k = step_of_cdr(raw, self.dt_ns)
         if k < 0 or k > self.n_steps:
             self.reject(f"state stamped outside the run (step {k})")
             return

@@ -26,3 +26,15 @@ def graph_env():
 @pytest.fixture(scope="session")
 def repo() -> Path:
     return REPO
+
+
+# Fixtures that start (or need) a real ROS 2 graph. A test that uses one of them, or any
+# test of a module that sets ``pytestmark = pytest.mark.graph``, is a "graph" test:
+# ``pytest -m "not graph"`` runs the core and analysis tests alone.
+GRAPH_FIXTURES = {"graph_env", "sil_bag", "three_runs"}
+
+
+def pytest_collection_modifyitems(config, items):  # noqa: ARG001 - pytest hook signature
+    for item in items:
+        if GRAPH_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.graph)

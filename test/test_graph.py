@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.graph
+
 from graph_util import batch_of, exe, node_pids, run_sil, short_config, start_sil
 from heli_ft_control import topics
 from heli_ft_control.bag.read import read_run

@@ -34,10 +34,6 @@ def _save(fig, out: Path, name: str) -> list[Path]:
     return files
 
 
-def _switch(ax, runs):
-    ax.axvline(7.0, color="0.7", lw=0.8, ls=":")
-
-
 MAX_POINTS = 1500
 
 

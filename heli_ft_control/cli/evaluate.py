@@ -100,10 +100,11 @@ def main(argv: list[str] | None = None) -> int:
                   f"guard trips {r['guard_trips']}")
     if not args.no_figures:
         from heli_ft_control.analysis.figures import FIGURES, draw_all
-        if args.jobs > 1:
-            groups = [set(FIGURES[0::2]), set(FIGURES[1::2])]
-            with ProcessPoolExecutor(max_workers=2) as pool:
-                for part in pool.map(draw_all, [runs, runs], [out, out], groups):
+        draw_jobs = max(1, min(args.jobs, len(FIGURES)))
+        if draw_jobs > 1:
+            groups = [set(FIGURES[i::draw_jobs]) for i in range(draw_jobs)]
+            with ProcessPoolExecutor(max_workers=draw_jobs) as pool:
+                for part in pool.map(draw_all, [runs] * draw_jobs, [out] * draw_jobs, groups):
                     files += part
         else:
             files += draw_all(runs, out)

@@ -62,7 +62,6 @@ def _p(name, default, unit, description, lo=None, hi=None, choices=None):
 
 
 _M = HeliModel()
-INF = math.inf
 
 SCHEMA: dict[str, list[Param]] = {
     COMMON: [
@@ -279,6 +278,7 @@ class RunConfig:
         return int(round(self.duration / self.control_period))
 
     def with_mode(self, mode: str) -> "RunConfig":
+        """The same run with another controller: a registered name or "pkg.module:Class"."""
         return replace(self, controller=replace(self.controller, mode=mode))
 
     def with_seed(self, seed: int) -> "RunConfig":

@@ -1,18 +1,25 @@
-"""Helicopter model parameters and the nominal-model pieces shared by plant and controller.
+"""Helicopter model parameters and the nominal model shared by plant, observer and laws.
 
-Model of Song et al. (2019) eqs. (1)-(11), corrected as in docs/MODEL.md. Frames: earth NED,
-body FRD, Euler ZYX. All functions here take and return plain floats or numpy arrays; no
-ROS.
+Song et al. (2019) eqs. (1)-(11), corrected as in docs/MODEL.md ("Plant"). Frames: earth
+NED, body FRD, Euler ZYX. ``HeliModel`` holds the parameters; ``HeliModel.airframe`` is
+the same data as the named tuple the kernels take; ``translational_accel`` and
+``angular_accel`` are the nominal model (compiled kernels).
 """
 from __future__ import annotations
 
-import math
+from collections import namedtuple
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
+from heli_sim.jit import kernel
+from heli_sim.kinematics import gyroscopic, matvec
+
 Vec = NDArray[np.float64]
+
+# What the kernels need of the model: scalars and the 3x3 / 3x4 matrices of eq. (8).
+Airframe = namedtuple("Airframe", "m g Z_w Z_col J Jinv A B B2inv")
 
 
 @dataclass(frozen=True)
@@ -47,6 +54,7 @@ class HeliModel:
     A: Vec = field(init=False, repr=False, compare=False)
     B: Vec = field(init=False, repr=False, compare=False)
     B2inv: Vec = field(init=False, repr=False, compare=False)
+    airframe: Airframe = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         J = np.array([[self.Jxx, 0.0, -self.Jxz], [0.0, self.Jyy, 0.0], [-self.Jxz, 0.0, self.Jzz]])
@@ -56,64 +64,28 @@ class HeliModel:
         B = np.array([[0.0, self.L_lon, self.L_lat, 0.0],
                       [0.0, self.M_lon, self.M_lat, 0.0],
                       [self.N_col, 0.0, 0.0, self.N_ped]])
-        object.__setattr__(self, "J", J)
-        object.__setattr__(self, "Jinv", np.linalg.inv(J))
-        object.__setattr__(self, "A", A)
-        object.__setattr__(self, "B", B)
-        object.__setattr__(self, "B2inv", np.linalg.inv(B[:, 1:]))
-
-    def gyroscopic(self, omega: Vec) -> Vec:
-        """-J^-1 (omega x J omega) [rad/s^2]."""
-        return -self.Jinv @ cross(omega, self.J @ omega)
-
-    def angular_accel(self, omega: Vec, u: Vec) -> Vec:
-        """Nominal body angular acceleration -J^-1(w x Jw) + A w + B u [rad/s^2]."""
-        return self.gyroscopic(omega) + self.A @ omega + self.B @ u
-
-    def translational_accel(self, R: Vec, velocity: Vec, collective: float) -> Vec:
-        """Nominal earth acceleration g e3 + R e3 (-g + Z_w w + Z_col d_col) [m/s^2]."""
-        Re3 = R[:, 2]
-        w = float(Re3 @ velocity)
-        return np.array([0.0, 0.0, self.g]) + Re3 * (-self.g + self.Z_w * w + self.Z_col * collective)
+        values = {"J": J, "Jinv": np.linalg.inv(J), "A": A, "B": B, "B2inv": np.linalg.inv(B[:, 1:])}
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "airframe", Airframe(float(self.m), float(self.g), float(self.Z_w),
+                                                      float(self.Z_col), **values))
 
 
-def rotation(euler: Vec) -> Vec:
-    """Body-to-earth rotation R = Rz(psi) Ry(theta) Rx(phi), paper eq. (6)."""
-    phi, theta, psi = euler
-    sf, cf = math.sin(phi), math.cos(phi)
-    st, ct = math.sin(theta), math.cos(theta)
-    sp, cp = math.sin(psi), math.cos(psi)
-    return np.array([
-        [ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp],
-        [ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp],
-        [-st, sf * ct, cf * ct],
-    ])
+@kernel
+def translational_accel(air, R, V, collective):
+    """Nominal earth acceleration g e3 + R e3 (-g + Z_w w + Z_col d_col), w = (R^T V)_z [m/s^2]."""
+    Re3 = (R[0][2], R[1][2], R[2][2])
+    w = Re3[0] * V[0] + Re3[1] * V[1] + Re3[2] * V[2]
+    thrust = -air.g + air.Z_w * w + air.Z_col * collective
+    return (Re3[0] * thrust, Re3[1] * thrust, air.g + Re3[2] * thrust)
 
 
-def euler_rate_matrix(euler: Vec) -> Vec:
-    """Psi with dTheta/dt = Psi omega (standard ZYX form; the paper's eq. 7 row 1 is a typo)."""
-    phi, theta, _ = euler
-    sf, cf = math.sin(phi), math.cos(phi)
-    ct, tt = math.cos(theta), math.tan(theta)
-    return np.array([[1.0, sf * tt, cf * tt], [0.0, cf, -sf], [0.0, sf / ct, cf / ct]])
-
-
-def cross(a: Vec, b: Vec) -> Vec:
-    """a x b for 3-vectors (numpy.cross is slow for single small vectors)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
-def skew(v: Vec) -> Vec:
-    """S(v) with S(v) w = v x w."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def spow(x, a: float):
-    """[x]^a = sign(x) |x|^a, element-wise."""
-    return np.copysign(np.abs(x) ** a, x)
-
-
-def hover_trim(model: HeliModel) -> Vec:
-    """Commands [col, lon, lat, ped] that hold hover at rest (all deviations from trim)."""
-    # B u = 0 and Z_col col = 0 at rest: col = 0, lon = lat = 0, ped = -N_col col / N_ped = 0.
-    return np.zeros(4)
+@kernel
+def angular_accel(air, omega, u):
+    """Nominal body angular acceleration -J^-1 (w x J w) + A w + B u, u = [col, lon, lat, ped] [rad/s^2]."""
+    gy = gyroscopic(air.J, air.Jinv, omega)
+    Aw = matvec(air.A, omega)
+    B = air.B
+    return (-gy[0] + Aw[0] + B[0, 0] * u[0] + B[0, 1] * u[1] + B[0, 2] * u[2] + B[0, 3] * u[3],
+            -gy[1] + Aw[1] + B[1, 0] * u[0] + B[1, 1] * u[1] + B[1, 2] * u[2] + B[1, 3] * u[3],
+            -gy[2] + Aw[2] + B[2, 0] * u[0] + B[2, 1] * u[1] + B[2, 2] * u[2] + B[2, 3] * u[3])

@@ -3,29 +3,41 @@
 State s (16): P (3, earth NED) [m], V (3, earth) [m/s], Theta = [phi, theta, psi] [rad],
 omega = [p, q, r] (body) [rad/s], flapping [lon, lat] [rad], wind d_r (2, body) [m/s].
 
-Dynamics (spec section 2, paper eqs. 1-11, 54, 55):
+Dynamics (docs/MODEL.md, "Plant"; paper eqs. 1-11, 54, 55):
   dP = V
   dV = g e3 + R e3 (-g + Z_w w + Z_col d_col) + dF,     w = (R^T V)_z
   dTheta = Psi omega
   domega = -J^-1 (omega x J omega) + A omega + B u_bar + dM,   u_bar = [col, f_lon, f_lat, ped]
   tau_f df_lon = -tau_f q - f_lon + d_lon ,  tau_f df_lat = -tau_f p - f_lat + d_lat
   [dF; dM] = Delta [V; Theta; omega] + B_wind (d_c + d_r)
-The derivative is generated as scalar Python with the run's constants inlined: it is the hot
-path (4 calls per 1 ms step).
+integrated by fixed-step RK4 with the command held. ``derivative``, ``rk4_step``,
+``guard`` and ``disturbance_truth`` are the compiled kernels; ``Plant`` is the object the
+plant node and the Python loop use, and the compiled closed loop calls the same kernels.
 """
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import Diverged
-from .model import HeliModel
-from .wind import WindConfig, WindNoise
+from heli_sim.errors import Diverged
+from heli_sim.jit import kernel
+from heli_sim.kinematics import euler_rates, rotation
+from heli_sim.model import HeliModel, angular_accel, translational_accel
+from heli_sim.wind import WindConfig, WindNoise, held_noise
 
 N_STATE = 16
+N_TRUTH = 14      # dF (3), dM (3), dF' (3), dM' (3), wind d_w (2)
+
+# guard codes returned by ``guard``
+OK, NOT_FINITE, ROLL, PITCH, POSITION = 0, 1, 2, 3, 4
+
+# Everything the plant kernels need of one run.
+PlantData = namedtuple("PlantData", "air delta B_wind wind_mean servo_lag wind_on tau_c rho noise_period q h "
+                                    "guard_angle guard_position")
 
 
 @dataclass(frozen=True)
@@ -45,6 +57,126 @@ def seeded_generators(seed: int) -> tuple[np.random.Generator, np.random.Generat
     return np.random.default_rng(ss_delta), np.random.default_rng(ss_wind)
 
 
+# ---------------------------------------------------------------------- kernels
+@kernel
+def lumped_disturbance(p, i, s):
+    """Row i of Delta [V; Theta; omega] + B_wind (d_c + d_r): dF (i < 3, earth) or dM (body)."""
+    acc = 0.0
+    for j in range(9):
+        acc += p.delta[i, j] * s[3 + j]
+    return acc + p.B_wind[i, 0] * (p.wind_mean[0] + s[14]) + p.B_wind[i, 1] * (p.wind_mean[1] + s[15])
+
+
+@kernel
+def derivative(s, u, qw, p, ds):
+    """ds/dt (into ds) for state s, command u = [col, lon, lat, ped] held, wind noise qw."""
+    V = (s[3], s[4], s[5])
+    phi, theta, psi = s[6], s[7], s[8]
+    omega = (s[9], s[10], s[11])
+    if p.servo_lag > 0.0:
+        f_lon, f_lat = s[12], s[13]
+    else:
+        f_lon, f_lat = u[1], u[2]
+    a = translational_accel(p.air, rotation(phi, theta, psi), V, u[0])
+    dTheta = euler_rates(phi, theta, omega[0], omega[1], omega[2])
+    dw = angular_accel(p.air, omega, (u[0], f_lon, f_lat, u[3]))
+    for i in range(3):
+        ds[i] = V[i]
+        ds[3 + i] = a[i] + lumped_disturbance(p, i, s)
+        ds[6 + i] = dTheta[i]
+        ds[9 + i] = dw[i] + lumped_disturbance(p, 3 + i, s)
+    if p.servo_lag > 0.0:
+        ds[12] = -omega[1] + (u[1] - f_lon) * (1.0 / p.servo_lag)
+        ds[13] = -omega[0] + (u[2] - f_lat) * (1.0 / p.servo_lag)
+    else:
+        ds[12] = 0.0
+        ds[13] = 0.0
+    if p.wind_on:
+        ds[14] = -s[14] * (1.0 / p.tau_c) + p.rho * qw[0]
+        ds[15] = -s[15] * (1.0 / p.tau_c) + p.rho * qw[1]
+    else:
+        ds[14] = 0.0
+        ds[15] = 0.0
+
+
+@kernel
+def rk4_step(s, u, t, n, p, work):
+    """Integrate s in place over n RK4 steps of p.h from time t, u held; returns the new time.
+
+    ``work`` is a (5, 16) scratch array (k1..k4 and the stage state)."""
+    h = p.h
+    k1, k2, k3, k4, x = work[0], work[1], work[2], work[3], work[4]
+    for i in range(n):
+        qw = held_noise(p.q, p.noise_period, t + i * h)
+        derivative(s, u, qw, p, k1)
+        for j in range(N_STATE):
+            x[j] = s[j] + 0.5 * h * k1[j]
+        derivative(x, u, qw, p, k2)
+        for j in range(N_STATE):
+            x[j] = s[j] + 0.5 * h * k2[j]
+        derivative(x, u, qw, p, k3)
+        for j in range(N_STATE):
+            x[j] = s[j] + h * k3[j]
+        derivative(x, u, qw, p, k4)
+        for j in range(N_STATE):
+            s[j] = s[j] + h / 6.0 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j])
+    if p.servo_lag <= 0.0:
+        s[12], s[13] = u[1], u[2]
+    return np.rint((t + n * h) / h) * h
+
+
+@kernel
+def guard(s, p):
+    """OK, or the first guard the state violates (NOT_FINITE, ROLL, PITCH, POSITION)."""
+    for j in range(N_STATE):
+        if not math.isfinite(s[j]):
+            return NOT_FINITE
+    if abs(s[6]) > p.guard_angle:
+        return ROLL
+    if abs(s[7]) > p.guard_angle:
+        return PITCH
+    if max(abs(s[0]), abs(s[1]), abs(s[2])) > p.guard_position:
+        return POSITION
+    return OK
+
+
+@kernel
+def disturbance_truth(s, u, t, p, out, ds):
+    """The disturbances an observer with the nominal model and the commanded u sees (into out).
+
+    dF, and dM + B (u_bar - u) (servo-lag mismatch), their analytic time derivatives, and
+    the wind d_w; layout of N_TRUTH. ``ds`` is scratch for the state derivative."""
+    derivative(s, u, held_noise(p.q, p.noise_period, t), p, ds)
+    B = p.air.B
+    lag = p.servo_lag > 0.0
+    for i in range(6):
+        rate = 0.0
+        for j in range(9):
+            rate += p.delta[i, j] * ds[3 + j]
+        rate += p.B_wind[i, 0] * ds[14] + p.B_wind[i, 1] * ds[15]
+        d = lumped_disturbance(p, i, s)
+        if i >= 3 and lag:
+            r = i - 3
+            d += B[r, 1] * (s[12] - u[1]) + B[r, 2] * (s[13] - u[2])
+            rate += B[r, 1] * ds[12] + B[r, 2] * ds[13]
+        out[i] = d
+        out[6 + i] = rate
+    out[12] = p.wind_mean[0] + s[14]
+    out[13] = p.wind_mean[1] + s[15]
+
+
+def guard_reason(code: int, s) -> str:
+    """The message of a plant guard code."""
+    if code == NOT_FINITE:
+        return "state is not finite"
+    if code == ROLL:
+        return f"|roll| = {math.degrees(abs(s[6])):.1f} deg beyond the guard"
+    if code == PITCH:
+        return f"|pitch| = {math.degrees(abs(s[7])):.1f} deg beyond the guard"
+    return "position beyond the guard"
+
+
+# ---------------------------------------------------------------------- the plant object
 class Plant:
     """Fixed-step RK4 plant. ``step(u, dt)`` holds command u over dt (a multiple of h)."""
 
@@ -55,203 +187,76 @@ class Plant:
         a = config.uncertainty
         self.delta = rng_delta.uniform(-a, a, size=(6, 9)) if a > 0 else np.zeros((6, 9))
         self.wind_noise = WindNoise(config.wind, duration + 1.0, rng_wind)
-        m = config.model
-        self._delta_rows = tuple(tuple(r) for r in self.delta.tolist())
-        self._bw = tuple(tuple(r) for r in np.asarray(m.B_wind, dtype=float).tolist())
-        self._dc = tuple(float(v) for v in config.wind.mean) if config.wind.enabled else (0.0, 0.0)
-        self.derivative = self._build_derivative()
+        wind = config.wind
+        self.data = PlantData(
+            air=config.model.airframe, delta=self.delta, B_wind=np.asarray(config.model.B_wind, dtype=float),
+            wind_mean=np.array(wind.mean if wind.enabled else (0.0, 0.0), dtype=float),
+            servo_lag=float(config.servo_lag), wind_on=bool(wind.enabled), tau_c=float(wind.tau_c),
+            rho=float(wind.rho), noise_period=float(wind.noise_period), q=self.wind_noise.q,
+            h=float(config.integration_step), guard_angle=float(config.guard_angle),
+            guard_position=float(config.guard_position))
+        self._work = np.zeros((5, N_STATE))
         self.track_truth = True     # keep the truth's second-derivative estimate up to date
         self.reset()
 
     def reset(self) -> None:
         """Hover at the origin, at rest, level, wind process at zero."""
         self.t = 0.0
-        self.s = [0.0] * N_STATE
-        self._last_u = (0.0, 0.0, 0.0, 0.0)
-        self._prev_truth_rate: NDArray[np.float64] | None = None
-        self._truth_cache = None
-        self._truth_accel = np.zeros(12)
+        self.s = np.zeros(N_STATE)
+        self.last_u = np.zeros(4)
+        self._truth = np.zeros(N_TRUTH)
+        self._truth_t = None
+        self._prev_rate = np.zeros(6)
+        self._have_prev_rate = False
+        self._truth_accel = np.zeros(6)
 
-    # ------------------------------------------------------------------ dynamics
-    def _disturbance(self, s):
-        """(dF earth [m/s^2] + dM body [rad/s^2]) as 6 floats, and the wind d_w [m/s]."""
-        dw1 = self._dc[0] + s[14]
-        dw2 = self._dc[1] + s[15]
-        xs = s[3:12]
-        out = [bw[0] * dw1 + bw[1] * dw2 + sum(d * x for d, x in zip(row, xs))
-               for row, bw in zip(self._delta_rows, self._bw)]
-        return out, dw1, dw2
-
-    def _build_derivative(self):
-        """Compile ds/dt with this run's constants (model, Delta, B_wind, wind) inlined.
-
-        The generated code is the closed form written out in the module docstring; inlining
-        the 54 entries of Delta keeps one evaluation at a few microseconds in CPython.
-        """
-        m = self.config.model
-        c = {
-            "g": m.g, "Zw": m.Z_w, "Zcol": m.Z_col, "Jxx": float(m.J[0, 0]), "Jyy": float(m.J[1, 1]), "Jzz": float(m.J[2, 2]),
-            "Jxz": float(-m.J[0, 2]),
-        }
-        Ji, A, B = m.Jinv, m.A, m.B
-        tau_f = self.config.servo_lag
-        wind = self.config.wind
-
-        def lin(row, bw):
-            terms = [f"({row[i]!r})*{x}" for i, x in enumerate(("vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r"))
-                     if row[i] != 0.0]
-            terms += [f"({bw[0]!r})*dw1" if bw[0] != 0.0 else "", f"({bw[1]!r})*dw2" if bw[1] != 0.0 else ""]
-            terms = [t for t in terms if t]
-            return " + ".join(terms) if terms else "0.0"
-
-        rows = [lin(self._delta_rows[i], self._bw[i]) for i in range(6)]
-        flap = ("    fl = s[12]; ft = s[13]\n" if tau_f > 0.0 else "    fl = lon; ft = lat\n")
-        if tau_f > 0.0:
-            dflap = f"    dfl = -q + (lon - fl) * {1.0 / tau_f!r}\n    dft = -p + (lat - ft) * {1.0 / tau_f!r}\n"
-        else:
-            dflap = "    dfl = 0.0; dft = 0.0\n"
-        if wind.enabled:
-            dwind = (f"    dr1 = -s14 * {1.0 / wind.tau_c!r} + {wind.rho!r} * qw0\n"
-                     f"    dr2 = -s15 * {1.0 / wind.tau_c!r} + {wind.rho!r} * qw1\n")
-        else:
-            dwind = "    dr1 = 0.0; dr2 = 0.0\n"
-        src = (
-            "def deriv(x, y, z, vx, vy, vz, phi, theta, psi, p, q, r, s12, s13, s14, s15, col, lon, lat, ped, qw0, qw1):\n"
-            + flap.replace("s[12]", "s12").replace("s[13]", "s13") +
-            f"    dw1 = {self._dc[0]!r} + s14\n"
-            f"    dw2 = {self._dc[1]!r} + s15\n"
-            "    sf = sin(phi); cf = cos(phi); st = sin(theta); ct = cos(theta); sp = sin(psi); cp = cos(psi)\n"
-            "    r13 = cf * st * cp + sf * sp\n"
-            "    r23 = cf * st * sp - sf * cp\n"
-            "    r33 = cf * ct\n"
-            f"    aT = -{c['g']!r} + ({c['Zw']!r}) * (r13 * vx + r23 * vy + r33 * vz) + ({c['Zcol']!r}) * col\n"
-            f"    ax = r13 * aT + {rows[0]}\n"
-            f"    ay = r23 * aT + {rows[1]}\n"
-            f"    az = {c['g']!r} + r33 * aT + {rows[2]}\n"
-            "    sq = sf * q + cf * r\n"
-            "    dphi = p + sq * st / ct\n"
-            "    dtheta = cf * q - sf * r\n"
-            "    dpsi = sq / ct\n"
-            f"    h1 = {c['Jxx']!r} * p - ({c['Jxz']!r}) * r\n"
-            f"    h2 = {c['Jyy']!r} * q\n"
-            f"    h3 = -({c['Jxz']!r}) * p + {c['Jzz']!r} * r\n"
-            "    c1 = q * h3 - r * h2\n"
-            "    c2 = r * h1 - p * h3\n"
-            "    c3 = p * h2 - q * h1\n"
-            f"    dp = -(({float(Ji[0,0])!r}) * c1 + ({float(Ji[0,1])!r}) * c2 + ({float(Ji[0,2])!r}) * c3) + ({float(A[0,0])!r}) * p + ({float(A[0,1])!r}) * q"
-            f" + ({float(B[0,1])!r}) * fl + ({float(B[0,2])!r}) * ft + {rows[3]}\n"
-            f"    dq = -(({float(Ji[1,0])!r}) * c1 + ({float(Ji[1,1])!r}) * c2 + ({float(Ji[1,2])!r}) * c3) + ({float(A[1,0])!r}) * p + ({float(A[1,1])!r}) * q"
-            f" + ({float(B[1,1])!r}) * fl + ({float(B[1,2])!r}) * ft + {rows[4]}\n"
-            f"    dr = -(({float(Ji[2,0])!r}) * c1 + ({float(Ji[2,1])!r}) * c2 + ({float(Ji[2,2])!r}) * c3) + ({float(A[2,2])!r}) * r"
-            f" + ({float(B[2,0])!r}) * col + ({float(B[2,3])!r}) * ped + {rows[5]}\n"
-            + dflap + dwind +
-            "    return (vx, vy, vz, ax, ay, az, dphi, dtheta, dpsi, dp, dq, dr, dfl, dft, dr1, dr2)\n"
-        )
-        xs = [f"x{i}" for i in range(N_STATE)]
-        ks = [[f"k{j}_{i}" for i in range(N_STATE)] for j in range(4)]
-        args = "col, lon, lat, ped, qw0, qw1"
-        lines = ["def rk4(s, u, qw, h):",
-                 f"    {', '.join(xs)} = s",
-                 "    col, lon, lat, ped = u",
-                 "    qw0, qw1 = qw",
-                 "    hh = 0.5 * h",
-                 "    h6 = h / 6.0",
-                 f"    {', '.join(ks[0])} = deriv({', '.join(xs)}, {args})"]
-        for j, c_ in ((1, "hh"), (2, "hh"), (3, "h")):
-            stage = ", ".join(f"{x} + {c_} * {k}" for x, k in zip(xs, ks[j - 1]))
-            lines.append(f"    {', '.join(ks[j])} = deriv({stage}, {args})")
-        lines.append("    return [" + ", ".join(
-            f"{x} + h6 * ({a} + 2.0 * ({b} + {c}) + {d})" for x, a, b, c, d in zip(xs, *ks)) + "]")
-        src += "\n\n" + "\n".join(lines) + "\n"
-        src += ("\n\ndef derivative(s, u, qw):\n"
-                "    return list(deriv(*s, *u, *qw))\n")
-        namespace = {"sin": math.sin, "cos": math.cos}
-        exec(compile(src, f"<heli_sim derivative seed={self.seed}>", "exec"), namespace)  # noqa: S102
-        self.derivative_source = src
-        self._rk4 = namespace["rk4"]
-        return namespace["derivative"]
-
-    def step(self, u, dt: float) -> None:
-        """Integrate from t to t + dt with RK4 substeps, command u held. Raises Diverged."""
+    def substeps(self, dt: float) -> int:
+        """RK4 steps per control period dt; ValueError if dt is not a multiple of h."""
         h = self.config.integration_step
         n = int(round(dt / h))
         if n < 1 or abs(n * h - dt) > 1e-9:
             raise ValueError(f"control period {dt} s is not a multiple of the integration step {h} s")
-        u = tuple(float(v) for v in u)
-        self._last_u = u
-        s = self.s
-        rk4 = self._rk4
-        sample = self.wind_noise.sample
-        for i in range(n):
-            s = rk4(s, u, sample(self.t + i * h), h)
-        if self.config.servo_lag <= 0.0:
-            s[12], s[13] = u[1], u[2]
-        self.s = s
-        self.t = round((self.t + n * h) / h) * h
-        self._check()
-        if self.track_truth:
-            self._update_truth_accel(dt)
+        return n
 
-    def _check(self) -> None:
-        s = self.s
-        if not all(math.isfinite(v) for v in s):
-            raise Diverged(self.t, "state is not finite")
-        lim = self.config.guard_angle
-        if abs(s[6]) > lim:
-            raise Diverged(self.t, f"|roll| = {math.degrees(abs(s[6])):.1f} deg beyond the guard")
-        if abs(s[7]) > lim:
-            raise Diverged(self.t, f"|pitch| = {math.degrees(abs(s[7])):.1f} deg beyond the guard")
-        if max(abs(s[0]), abs(s[1]), abs(s[2])) > self.config.guard_position:
-            raise Diverged(self.t, "position beyond the guard")
+    def derivative(self, s, u, qw) -> NDArray[np.float64]:
+        """ds/dt at state s, command u, wind noise qw."""
+        ds = np.zeros(N_STATE)
+        derivative(np.asarray(s, dtype=float), np.asarray(u, dtype=float), (float(qw[0]), float(qw[1])),
+                   self.data, ds)
+        return ds
+
+    def step(self, u, dt: float) -> None:
+        """Integrate from t to t + dt with RK4 substeps, command u held. Raises Diverged."""
+        n = self.substeps(dt)
+        self.last_u = np.array(u, dtype=float)
+        self.t = float(rk4_step(self.s, self.last_u, self.t, n, self.data, self._work))
+        code = guard(self.s, self.data)
+        if code != OK:
+            raise Diverged(self.t, guard_reason(code, self.s))
+        if self.track_truth:
+            self._update_truth(dt)
 
     # ------------------------------------------------------------------ outputs
-    @property
-    def position(self) -> NDArray[np.float64]:
-        return np.array(self.s[0:3])
-
     def state_arrays(self) -> dict[str, NDArray[np.float64]]:
         s = self.s
-        return {
-            "position": np.array(s[0:3]), "velocity": np.array(s[3:6]),
-            "euler": np.array(s[6:9]), "angular_velocity": np.array(s[9:12]),
-            "flapping": np.array(s[12:14]),
-        }
+        return {"position": s[0:3].copy(), "velocity": s[3:6].copy(), "euler": s[6:9].copy(),
+                "angular_velocity": s[9:12].copy(), "flapping": s[12:14].copy()}
 
-    def _truth_now(self):
-        """Lumped disturbances as the observer's model sees them, and their time derivative."""
-        s = self.s
-        u = self._last_u
-        qw = self.wind_noise.sample(self.t)
-        ds = self.derivative(s, u, qw)
-        d, dw1, dw2 = self._disturbance(s)
-        B = self.config.model.B
-        # moment as seen by a model that uses the commanded u: dM + B (u_bar - u)
-        mis = np.array([s[12] - u[1], s[13] - u[2]]) if self.config.servo_lag > 0 else np.zeros(2)
-        dF = np.array(d[0:3])
-        dM = np.array(d[3:6]) + B[:, 1:3] @ mis
-        xdot = np.array(ds[3:12])
-        dwdot = np.array(ds[14:16])
-        bw = np.asarray(self.config.model.B_wind, dtype=float)
-        rate = self.delta @ xdot + bw @ dwdot
-        dF_rate = rate[0:3]
-        dM_rate = rate[3:6] + (B[:, 1:3] @ np.array(ds[12:14]) if self.config.servo_lag > 0 else 0.0)
-        return dF, dM, np.concatenate([dF_rate, dM_rate]), np.array([dw1, dw2])
-
-    def _update_truth_accel(self, dt: float) -> None:
-        now = self._truth_now()
-        rate = now[2]
-        if self._prev_truth_rate is not None:
-            self._truth_accel = (rate - self._prev_truth_rate) / dt
-        self._prev_truth_rate = rate
-        self._truth_cache = (self.t, now)
+    def _update_truth(self, dt: float) -> None:
+        disturbance_truth(self.s, self.last_u, self.t, self.data, self._truth, self._work[0])
+        rate = self._truth[6:12]
+        if self._have_prev_rate:
+            self._truth_accel = (rate - self._prev_rate) / dt
+        self._prev_rate = rate.copy()
+        self._have_prev_rate = True
+        self._truth_t = self.t
 
     def truth(self) -> dict[str, NDArray[np.float64]]:
         """Ground truth disturbance (DisturbanceEstimate layout). Second derivatives are a
         backward difference of the analytic first derivative over the last control period."""
-        cache = getattr(self, "_truth_cache", None)
-        dF, dM, rate, wind = cache[1] if cache is not None and cache[0] == self.t else self._truth_now()
-        return {
-            "force": dF, "force_rate": rate[0:3], "force_accel": self._truth_accel[0:3].copy(),
-            "moment": dM, "moment_rate": rate[3:6], "moment_accel": self._truth_accel[3:6].copy(),
-            "wind": wind,
-        }
+        if self._truth_t != self.t:
+            disturbance_truth(self.s, self.last_u, self.t, self.data, self._truth, self._work[0])
+        d = self._truth
+        return {"force": d[0:3].copy(), "force_rate": d[6:9].copy(), "force_accel": self._truth_accel[0:3].copy(),
+                "moment": d[3:6].copy(), "moment_rate": d[9:12].copy(), "moment_accel": self._truth_accel[3:6].copy(),
+                "wind": d[12:14].copy()}

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from heli_sim.jit import kernel
+
 
 @dataclass(frozen=True)
 class WindConfig:
@@ -31,19 +33,23 @@ class WindConfig:
         return self.sigma * self.rho * self.tau_c * (1.0 - a) / math.sqrt(1.0 - a * a)
 
 
+@kernel
+def held_noise(q, noise_period, t):
+    """q_w held at time t [m/s]: row floor(t / T_n) of q (robust to rounding; the last row after the end)."""
+    i = int(math.floor(t / noise_period + 1e-9))
+    if i >= q.shape[0]:
+        i = q.shape[0] - 1
+    return (q[i, 0], q[i, 1])
+
+
 class WindNoise:
-    """The seeded, held white-noise samples q_w of one run."""
+    """The seeded, held white-noise samples q_w of one run (array ``q``, one row a noise period)."""
 
     def __init__(self, config: WindConfig, duration: float, rng: np.random.Generator) -> None:
         self.config = config
         n = int(math.ceil(duration / config.noise_period)) + 2
-        self._q = rng.normal(0.0, config.sigma, size=(n, 2)) if config.enabled else np.zeros((n, 2))
-        self._q_list = self._q.tolist()
+        self.q = rng.normal(0.0, config.sigma, size=(n, 2)) if config.enabled else np.zeros((n, 2))
 
     def sample(self, t: float) -> tuple[float, float]:
-        """q_w held at time t [m/s] (sample index floor(t / T_n), robust to rounding)."""
-        i = int(math.floor(t / self.config.noise_period + 1e-9))
-        if i >= len(self._q_list):
-            i = len(self._q_list) - 1
-        q = self._q_list[i]
-        return q[0], q[1]
+        """q_w held at time t [m/s]."""
+        return held_noise(self.q, self.config.noise_period, float(t))

@@ -6,14 +6,32 @@ import math
 import numpy as np
 import pytest
 
-from heli_ft_control.control.controllers import ControllerConfig, TrackingController
-from heli_ft_control.control.observer import DisturbanceEstimateValue, Hosmdo
+from heli_ft_control.control.controllers import ControllerConfig
+from heli_ft_control.control.observer import DisturbanceEstimateValue, hosmdo_gains, hosmdo_step
+from heli_ft_control.control.plugins import load_controller
 from heli_ft_control.control.reference import Reference, ReferenceConfig, ReferenceSample
-from heli_sim.model import HeliModel, euler_rate_matrix, hover_trim, rotation, skew, spow
+from heli_ft_control.records import VehicleState
+from heli_sim.kinematics import euler_rates, rotation, spow
+from heli_sim.model import HeliModel
 from heli_sim.plant import Plant, PlantConfig
 from heli_sim.wind import WindConfig, WindNoise
 
 CALM = dict(uncertainty=0.0, wind=WindConfig(enabled=False))
+HOVER = np.zeros(4)     # hover trim: every command is a deviation from it (docs/MODEL.md, "Plant")
+
+
+def R_of(e):
+    return np.array(rotation(*(float(v) for v in e)))
+
+
+def skew(v):
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def angular_accel_np(model, w, u):
+    """Nominal -J^-1 (w x J w) + A w + B u, written with numpy."""
+    w = np.asarray(w, dtype=float)
+    return -model.Jinv @ np.cross(w, model.J @ w) + model.A @ w + model.B @ np.asarray(u, dtype=float)
 
 
 # ---------------------------------------------------------------- reference
@@ -43,10 +61,10 @@ def test_reference_is_the_papers_eq56():
 def test_signed_power_and_inverse():
     x = np.array([-3.0, -0.2, 0.0, 1e-9, 0.7, 5.0])
     for a in (29 / 31, 27 / 31, 23 / 31, 0.5):
-        y = spow(x, a)
+        y = np.array([spow(v, a) for v in x])
         assert np.all(np.sign(y) == np.sign(x))
-        assert np.allclose(spow(y, 1 / a), x, rtol=1e-12, atol=1e-15)
-        assert np.allclose(spow(-x, a), -y)
+        assert np.allclose([spow(v, 1 / a) for v in y], x, rtol=1e-12, atol=1e-15)
+        assert np.allclose([spow(-v, a) for v in x], -y)
 
 
 # ---------------------------------------------------------------- kinematics
@@ -54,7 +72,7 @@ def test_rotation_is_proper_and_zyx():
     rng = np.random.default_rng(1)
     for _ in range(20):
         e = rng.uniform([-1.2, -1.2, -3.1], [1.2, 1.2, 3.1])
-        R = rotation(e)
+        R = R_of(e)
         assert np.allclose(R.T @ R, np.eye(3), atol=1e-12)
         assert np.linalg.det(R) == pytest.approx(1.0)
         phi, th, psi = e
@@ -70,47 +88,51 @@ def test_euler_rates_are_consistent_with_dR_equals_R_S_omega():
     for _ in range(20):
         e = rng.uniform([-1.2, -1.2, -3.1], [1.2, 1.2, 3.1])
         w = rng.normal(size=3)
-        de = euler_rate_matrix(e) @ w
-        dR_num = (rotation(e + h * de) - rotation(e - h * de)) / (2 * h)
-        assert np.allclose(dR_num, rotation(e) @ skew(w), atol=1e-7)
+        de = np.array(euler_rates(e[0], e[1], *w))
+        dR_num = (R_of(e + h * de) - R_of(e - h * de)) / (2 * h)
+        assert np.allclose(dR_num, R_of(e) @ skew(w), atol=1e-7)
 
 
 # ---------------------------------------------------------------- plant
 def _numpy_derivative(plant: Plant, s, u, qw):
-    """The plant's equations written again with the model's numpy helpers."""
+    """The plant's equations (module docstring of heli_sim.plant) written again with numpy matrices."""
     m = plant.config.model
     s = np.asarray(s)
     V, E, W, fl = s[3:6], s[6:9], s[9:12], s[12:14]
     tf = plant.config.servo_lag
     ubar = np.array([u[0], fl[0], fl[1], u[3]]) if tf > 0 else np.asarray(u)
-    dw = np.array(plant._dc) + s[14:16]
+    dw = np.asarray(plant.config.wind.mean) + s[14:16]
     d = plant.delta @ s[3:12] + np.asarray(m.B_wind) @ dw
-    R = rotation(E)
-    dV = m.translational_accel(R, V, u[0]) + d[0:3]
-    dW = m.angular_accel(W, ubar) + d[3:6]
+    R = R_of(E)
+    w = (R.T @ V)[2]
+    dV = np.array([0.0, 0.0, m.g]) + R[:, 2] * (-m.g + m.Z_w * w + m.Z_col * u[0]) + d[0:3]
+    dW = angular_accel_np(m, W, ubar) + d[3:6]
     dfl = np.array([-W[1] + (u[1] - fl[0]) / tf, -W[0] + (u[2] - fl[1]) / tf]) if tf > 0 else np.zeros(2)
     wc = plant.config.wind
     ddr = -s[14:16] / wc.tau_c + wc.rho * np.asarray(qw)
-    return np.concatenate([V, dV, euler_rate_matrix(E) @ W, dW, dfl, ddr])
+    phi, th = E[0], E[1]
+    Psi = np.array([[1.0, math.sin(phi) * math.tan(th), math.cos(phi) * math.tan(th)],
+                    [0.0, math.cos(phi), -math.sin(phi)],
+                    [0.0, math.sin(phi) / math.cos(th), math.cos(phi) / math.cos(th)]])
+    return np.concatenate([V, dV, Psi @ W, dW, dfl, ddr])
 
 
-def test_generated_derivative_equals_model_equations():
+def test_compiled_derivative_equals_model_equations():
     plant = Plant(PlantConfig(), seed=3, duration=1.0)
     rng = np.random.default_rng(3)
     for _ in range(20):
         s = rng.normal(size=16) * 0.5
         u = tuple(rng.normal(size=4) * 0.1)
         qw = tuple(rng.normal(size=2))
-        assert np.allclose(plant.derivative(list(s), u, qw), _numpy_derivative(plant, s, u, qw), rtol=1e-12, atol=1e-12)
+        assert np.allclose(plant.derivative(s, u, qw), _numpy_derivative(plant, s, u, qw), rtol=1e-12, atol=1e-12)
 
 
 def test_hover_trim_is_an_equilibrium():
-    model = HeliModel()
     for lag in (0.0, 0.1):
         plant = Plant(PlantConfig(servo_lag=lag, **CALM), seed=0, duration=2.0)
-        assert np.allclose(plant.derivative(plant.s, tuple(hover_trim(model)), (0.0, 0.0)), 0.0, atol=1e-15)
+        assert np.allclose(plant.derivative(plant.s, HOVER, (0.0, 0.0)), 0.0, atol=1e-15)
         for _ in range(200):
-            plant.step(hover_trim(model), 0.005)
+            plant.step(HOVER, 0.005)
         assert np.allclose(plant.s, 0.0, atol=1e-12)
 
 
@@ -123,7 +145,7 @@ def test_torque_free_rigid_body_conserves_angular_momentum():
 
     def momentum():
         s = plant.s
-        return rotation(np.array(s[6:9])) @ model.J @ np.array(s[9:12])
+        return R_of(s[6:9]) @ model.J @ np.array(s[9:12])
 
     h0 = momentum()
     energy0 = 0.5 * np.array(plant.s[9:12]) @ model.J @ np.array(plant.s[9:12])
@@ -140,13 +162,13 @@ def test_same_seed_same_run_bit_for_bit_and_seeds_differ():
         out = []
         for _ in range(100):
             p.step((0.01, 0.001, -0.002, 0.0), 0.005)
-            out.append(list(p.s))
-        return out, p.delta
+            out.append(p.s.copy())
+        return np.array(out), p.delta
     a, da = trajectory(7)
     b, db = trajectory(7)
     c, dc = trajectory(8)
-    assert a == b and np.array_equal(da, db)
-    assert a != c and not np.array_equal(da, dc)
+    assert np.array_equal(a, b) and np.array_equal(da, db)
+    assert not np.array_equal(a, c) and not np.array_equal(da, dc)
     assert np.all(np.abs(da) < 0.5)
 
 
@@ -181,8 +203,8 @@ def test_truth_moment_includes_the_servo_lag_mismatch():
     truth = plant.truth()
     s = plant.s
     model = plant.config.model
-    omega_dot = np.array(plant.derivative(s, plant._last_u, (0.0, 0.0))[9:12])
-    f_obs = model.angular_accel(np.array(s[9:12]), np.array(plant._last_u))
+    omega_dot = np.array(plant.derivative(s, plant.last_u, (0.0, 0.0))[9:12])
+    f_obs = angular_accel_np(model, s[9:12], plant.last_u)
     assert np.allclose(truth["moment"], omega_dot - f_obs, atol=1e-12)
     assert np.linalg.norm(truth["moment"]) > 1.0
 
@@ -194,19 +216,20 @@ def test_hosmdo_converges_in_finite_time_to_d_and_its_derivatives():
     ddd = lambda t: np.array([-np.sin(t) - 2 * np.cos(2 * t), -0.675 * np.sin(1.5 * t)])  # noqa: E731
     f = lambda t: np.array([np.cos(0.5 * t), -1.0])  # noqa: E731   known part
     L = np.array([10.0, 10.0])      # |d'''| <= 1 + 4 = 5 and 1.0125
-    obs = Hosmdo(L)
+    gains = hosmdo_gains(L)
+    z = np.zeros((4, 2))
     dt, T = 1e-4, 6.0
     x = np.array([0.3, -0.2])
+    z[0] = x
     errs = []
     for k in range(int(T / dt)):
         t = k * dt
-        obs.update(x, f(t), dt)
+        hosmdo_step(z, gains, x, f(t), dt)
         # exact integration of x' = f + d over [t, t + dt] (midpoint, fine at this dt)
         tm = t + dt / 2
         x = x + dt * (f(tm) + d(tm))
         tn = t + dt
-        errs.append((tn, np.abs(obs.estimate[0] - d(tn)), np.abs(obs.estimate[1] - dd(tn)),
-                     np.abs(obs.estimate[2] - ddd(tn))))
+        errs.append((tn, np.abs(z[1] - d(tn)), np.abs(z[2] - dd(tn)), np.abs(z[3] - ddd(tn))))
     late = [e for e in errs if e[0] > 3.0]
     assert max(e[1].max() for e in late) < 1e-3
     assert max(e[2].max() for e in late) < 5e-3
@@ -217,8 +240,14 @@ def test_hosmdo_converges_in_finite_time_to_d_and_its_derivatives():
 
 # ---------------------------------------------------------------- control laws
 def _state(rng):
-    return dict(position=rng.normal(size=3) * 0.2, velocity=rng.normal(size=3) * 0.2,
-                euler=rng.normal(size=3) * 0.1, omega=rng.normal(size=3) * 0.1)
+    return VehicleState(position=rng.normal(size=3) * 0.2, velocity=rng.normal(size=3) * 0.2,
+                        euler=rng.normal(size=3) * 0.1, omega=rng.normal(size=3) * 0.1)
+
+
+def _law(mode, dt=0.005, model=HeliModel(), **kw):
+    ctrl = load_controller(mode)
+    ctrl.reset(model, ControllerConfig(mode=mode, **kw), dt)
+    return ctrl
 
 
 def _ref(rng):
@@ -230,13 +259,12 @@ def test_ft_law_tends_to_bs_as_the_power_increment_tends_to_zero():
     rng = np.random.default_rng(5)
     for _ in range(5):
         st, ref = _state(rng), _ref(rng)
-        bs = TrackingController(model, ControllerConfig(mode="bs")).compute(0.0, **st, ref=ref, est=None, dt=0.005)
+        bs = _law("bs", model=model).compute(0.0, st, ref, None)
         diffs = []
         for tau in (-0.1, -0.01, -1e-3, -1e-5):
-            ft = TrackingController(model, ControllerConfig(mode="ft", tau_exp=tau)).compute(
-                0.0, **st, ref=ref, est=None, dt=0.005)
-            diffs.append(np.abs(ft.command - bs.command).max())
-        assert diffs[-1] < 1e-4 * (1 + np.abs(bs.command).max())
+            ft = _law("ft", model=model, tau_exp=tau).compute(0.0, st, ref, None)
+            diffs.append(np.abs(ft - bs).max())
+        assert diffs[-1] < 1e-4 * (1 + np.abs(bs).max())
         assert diffs == sorted(diffs, reverse=True)
 
 
@@ -255,10 +283,12 @@ def test_ft_do_with_zero_estimate_equals_ft():
     model = HeliModel()
     rng = np.random.default_rng(6)
     st, ref = _state(rng), _ref(rng)
-    a = TrackingController(model, ControllerConfig(mode="ft_do")).compute(
-        0.0, **st, ref=ref, est=DisturbanceEstimateValue.zero(), dt=0.005)
-    b = TrackingController(model, ControllerConfig(mode="ft")).compute(0.0, **st, ref=ref, est=None, dt=0.005)
-    assert np.array_equal(a.command, b.command)
+    a = _law("ft_do", model=model).compute(0.0, st, ref, DisturbanceEstimateValue.zero())
+    b = _law("ft", model=model).compute(0.0, st, ref, None)
+    assert np.array_equal(a, b)
+    # and a nonzero estimate does change FT+DO's command
+    est = DisturbanceEstimateValue(*(np.full(3, 0.3) for _ in range(6)))
+    assert not np.array_equal(_law("ft_do", model=model).compute(0.0, st, ref, est), b)
 
 
 @pytest.mark.parametrize("mode", ["ft_do", "ft", "bs"])
@@ -267,31 +297,29 @@ def test_input_mapping_inverts_the_model_exactly(mode):
     rng = np.random.default_rng(7)
     for _ in range(10):
         st, ref = _state(rng), _ref(rng)
-        ctrl = TrackingController(model, ControllerConfig(mode=mode))
-        ctrl.T = model.m * model.g * rng.uniform(0.8, 1.2)
-        ctrl.Td = rng.normal()
-        T, Td = ctrl.T, ctrl.Td
         dt = 0.005
-        out = ctrl.compute(0.0, **st, ref=ref, est=DisturbanceEstimateValue.zero(), dt=dt)
-        M = np.array(out.diagnostics["transition_moment"])
+        ctrl = _law(mode, dt=dt, model=model)
+        ctrl.thrust[:] = model.m * model.g * rng.uniform(0.8, 1.2), rng.normal()
+        T, Td = ctrl.thrust
+        command = ctrl.compute(0.0, st, ref, DisturbanceEstimateValue.zero())
+        M = np.array(ctrl.diagnostics["transition_moment"])
         # commanded body angular acceleration is exactly the transition control
-        assert np.allclose(model.angular_accel(st["omega"], out.command), M, rtol=1e-12, atol=1e-12)
+        assert np.allclose(angular_accel_np(model, st.omega, command), M, rtol=1e-12, atol=1e-12)
         # thrust acceleration -g + Z_w w + Z_col col equals -T_m/m at mid-period
-        Tdd = out.diagnostics["thrust_accel"]
+        Tdd = ctrl.diagnostics["thrust_accel"]
         T_mid = T + 0.5 * dt * Td + 0.125 * dt * dt * Tdd
-        R = rotation(st["euler"])
-        w = R[:, 2] @ st["velocity"]
-        assert -model.g + model.Z_w * w + model.Z_col * out.command[0] == pytest.approx(-T_mid / model.m, rel=1e-12)
+        R = R_of(st.euler)
+        w = R[:, 2] @ st.velocity
+        assert -model.g + model.Z_w * w + model.Z_col * command[0] == pytest.approx(-T_mid / model.m, rel=1e-12)
         # and [T M_theta, -T M_phi, T''] = -m R^T u_P reproduces the position-loop input
-        assert ctrl.T == pytest.approx(T + dt * Td + 0.5 * dt * dt * Tdd)
+        assert ctrl.thrust[0] == pytest.approx(T + dt * Td + 0.5 * dt * dt * Tdd)
 
 
 def test_guard_ends_run_instead_of_nan():
     from heli_sim.errors import Diverged
-    model = HeliModel()
-    ctrl = TrackingController(model, ControllerConfig())
-    st = dict(position=np.zeros(3), velocity=np.zeros(3), euler=np.array([math.radians(87), 0.0, 0.0]),
-              omega=np.zeros(3))
+    ctrl = _law("ft_do")
+    st = VehicleState(position=np.zeros(3), velocity=np.zeros(3), euler=np.array([math.radians(87), 0.0, 0.0]),
+                      omega=np.zeros(3))
     with pytest.raises(Diverged) as info:
-        ctrl.compute(1.5, **st, ref=Reference().sample(1.5), est=None, dt=0.005)
-    assert info.value.time == 1.5 and "roll" in info.value.reason
+        ctrl.compute(1.5, st, Reference().sample(1.5), None)
+    assert info.value.time == 1.5 and "roll 87.0 deg" in info.value.reason

@@ -1,7 +1,7 @@
 """``simulate``: the in-process closed loop (no ROS) and the paper's comparison table.
 
-simulate --controller {ft_do,ft,bs,all} [--seed N | --seeds A:B] [--jobs K]
-         [--config FILE] [--duration S] [--json OUT]
+simulate --controller {ft_do,ft,bs,all,pkg.module:Class} [--seed N | --seeds A:B] [--jobs K]
+         [--config FILE] [--duration S] [--json OUT] [--progress auto|always|never]
 """
 from __future__ import annotations
 
@@ -10,15 +10,14 @@ import json
 import math
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 
 import numpy as np
 
-
-from heli_ft_control.sim.closed_loop import run
 from heli_ft_control.config import RunConfig, load_run_config
+from heli_ft_control.control.plugins import CONTROLLERS as REGISTERED, load_controller
 from heli_ft_control.errors import ConfigError
+from heli_ft_control.sim import campaign
 from heli_ft_control.metrics import AXES, CONTROLLER_LABELS, CONTROLLERS, METRIC_LABELS, METRICS, PAPER_TABLE2, format_table, ordering_holds
 
 
@@ -37,13 +36,16 @@ def parse_seeds(text: str) -> list[int]:
 def build_parser(prog: str = "simulate") -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog=prog, description="Run the closed loop in process (no ROS) and print the "
                                  "paper's Table 2 layout with our numbers beside the paper's.")
-    ap.add_argument("--controller", default="all", choices=list(CONTROLLERS) + ["all"])
+    ap.add_argument("--controller", default="all", metavar="{" + ",".join(list(REGISTERED) + ["all"]) + ",pkg.module:Class}",
+                    help="a registered law, all three, or a controller plugin class (default: all)")
     ap.add_argument("--seed", type=int, default=None, help="run seed (default: the config's)")
     ap.add_argument("--seeds", type=parse_seeds, default=None, metavar="A:B", help="Monte Carlo over seeds A..B-1")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes for --seeds (default 1)")
     ap.add_argument("--config", default=None, help="ROS 2 parameter YAML (default: config/scenario.yaml)")
     ap.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the config's)")
     ap.add_argument("--json", default=None, metavar="OUT", help="write all results as JSON")
+    ap.add_argument("--progress", choices=("auto", "always", "never"), default="auto",
+                    help="progress bar on stderr for --seeds (auto: when stderr is a terminal)")
     return ap
 
 
@@ -60,25 +62,6 @@ def configure(args: argparse.Namespace) -> RunConfig:
                               f"{cfg.control_period} s")
         cfg = replace(cfg, duration=float(args.duration))
     return cfg
-
-
-def _one(task: tuple[RunConfig, int, str]) -> dict:
-    cfg, seed, mode = task
-    t0 = time.perf_counter()
-    res = run(cfg.with_seed(seed), mode, record=False)
-    wall = time.perf_counter() - t0
-    d = res.diverged
-    return {"seed": seed, "controller": mode, "metrics": res.metrics, "wall_time": wall,
-            "sim_time": float(res.t[-1]) if len(res.t) else 0.0,
-            "diverged": None if d is None else {"time": d.time, "reason": d.reason}}
-
-
-def run_many(cfg: RunConfig, seeds: list[int], modes: list[str], jobs: int = 1) -> list[dict]:
-    tasks = [(cfg, s, m) for s in seeds for m in modes]
-    if jobs <= 1 or len(tasks) == 1:
-        return [_one(t) for t in tasks]
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        return list(pool.map(_one, tasks, chunksize=1))
 
 
 def summarize(results: list[dict], modes: list[str]) -> dict:
@@ -120,16 +103,16 @@ def format_summary(summary: dict, modes: list[str]) -> str:
                      + ("   | paper" if met == "mean_abs" else ""))
         for mode in modes:
             st = summary["controllers"][mode]["stats"]
-            row = f"  {CONTROLLER_LABELS[mode]:<14}" + "".join(
+            row = f"  {CONTROLLER_LABELS.get(mode, mode):<14}" + "".join(
                 f"{st[ax][met]['mean']:>12.4f} ± {st[ax][met]['std']:<7.4f}" for ax in AXES)
-            if met == "mean_abs":
+            if met == "mean_abs" and mode in PAPER_TABLE2:
                 row += "   | " + " ".join(f"{PAPER_TABLE2[mode][ax]:.4f}" for ax in AXES)
             lines.append(row)
     lines.append("")
     for mode in modes:
         c = summary["controllers"][mode]
         extra = f" (seeds {c['diverged_seeds'][:10]}{'...' if len(c['diverged_seeds']) > 10 else ''})" if c["diverged"] else ""
-        lines.append(f"  {CONTROLLER_LABELS[mode]:<6} diverged in {c['diverged']} of {c['runs']} runs{extra}")
+        lines.append(f"  {CONTROLLER_LABELS.get(mode, mode):<6} diverged in {c['diverged']} of {c['runs']} runs{extra}")
     o = summary.get("ordering")
     if o:
         n = o["seeds_compared"]
@@ -137,6 +120,12 @@ def format_summary(summary: dict, modes: list[str]) -> str:
                      + ", ".join(f"{ax.upper()} {o['per_axis'][ax]}/{n}" for ax in AXES)
                      + f", all three axes {o['all_axes']}/{n}")
     return "\n".join(lines)
+
+
+def format_plugin_row(mode: str, metrics: dict, note: str | None) -> str:
+    """One line of a plugin controller's metrics (the table above lists the built-in laws)."""
+    cells = "; ".join(f"{METRIC_LABELS[m]} " + " ".join(f"{metrics[ax][m]:.4f}" for ax in AXES) for m in METRICS)
+    return f"{mode} (X Y Z): {cells}" + (f"   {note}" if note else "")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -150,9 +139,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.jobs < 1:
         ap.error(f"--jobs must be >= 1, got {args.jobs}")
     modes = list(CONTROLLERS) if args.controller == "all" else [args.controller]
+    try:
+        for mode in modes:
+            load_controller(mode)
+    except ConfigError as exc:
+        print(f"simulate: error: --controller: {exc}", file=sys.stderr)
+        return 2
     seeds = args.seeds if args.seeds is not None else [cfg.seed]
     t0 = time.perf_counter()
-    results = run_many(cfg, seeds, modes, args.jobs)
+    progress = {"auto": None, "always": True, "never": False}[args.progress]
+    results = [r.as_dict() for r in campaign.run(cfg, seeds, modes, args.jobs, progress=progress)]
     wall = time.perf_counter() - t0
     print(f"config {cfg.source}; duration {cfg.duration:g} s; control period {cfg.control_period * 1e3:g} ms; "
           f"plant RK4 {cfg.plant.integration_step * 1e3:g} ms; servo lag {cfg.plant.servo_lag:g} s")
@@ -163,6 +159,8 @@ def main(argv: list[str] | None = None) -> int:
                for r in results if r["diverged"]}
         print(f"seed {seeds[0]}")
         print(format_table(per, div))
+        for mode in (m for m in modes if m not in CONTROLLERS):
+            print(format_plugin_row(mode, per[mode], div.get(mode)))
         if len(modes) == 3:
             holds = ordering_holds(per)
             print("paper ordering FT+DO < FT < BS (mean |e|): "

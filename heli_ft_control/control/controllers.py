@@ -1,20 +1,30 @@
-"""Trajectory-tracking controllers FT+DO, FT and BS on the dynamically extended model.
+"""Trajectory-tracking laws FT+DO, FT and BS on the dynamically extended model.
 
-Error coordinates (spec section 4, paper eqs. 12-18), earth NED:
+Error coordinates (docs/MODEL.md, "Error coordinates and laws"; paper eqs. 12-18), earth NED:
   e1 = P - P_d, e2 = V - dP_d, e3 = g e3 - (T_m/m) R e3 - d2P_d,
   e4 = -(T_m/m) R S(w) e3 - (dT_m/m) R e3 - d3P_d,   de4 = f_Pe + u_P + dM_P.
-Laws (spec section 5): FT+DO eqs. (26)-(48), FT (every estimate zero), BS. Input mapping
-eqs. (50)-(53) with the corrections of the spec (B2 inverse, M_psi = (c_theta/c_phi) u_psi).
+Position laws: FT, the added-power-integrator chain of eqs. (26)-(40) (``ft_position``);
+BS, backstepping with the same gains (``bs_position``). FT+DO is the FT law with the
+HOSMDO's estimates fed forward (eqs. 41-48); FT is the same law with every estimate zero.
+Yaw: ``ft_yaw`` / ``bs_yaw``. Input mapping eqs. (50)-(53) with the corrections of
+docs/MODEL.md (B2 inverse, M_psi = (c_theta/c_phi) u_psi) in ``map_inputs``.
+
+``control_step`` is the compiled step every runner calls (one call per control step);
+``FtDoController``, ``FtController`` and ``BsController`` are the built-in
+``ControllerPlugin`` classes (``heli_ft_control.control.plugins``) around it.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections import namedtuple
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from heli_sim.errors import Diverged
+from heli_sim.jit import kernel
+from heli_sim.kinematics import euler_rates, gyroscopic, rotation, spow
 from heli_sim.model import HeliModel
 
 from heli_ft_control.control.observer import DisturbanceEstimateValue
@@ -24,15 +34,30 @@ Vec = NDArray[np.float64]
 MODES = ("ft_do", "ft", "bs")
 MODE_CODES = {"ft_do": 0, "ft": 1, "bs": 2}
 
+LAW_FT, LAW_BS = 0, 1                       # position/yaw law of control_step
+OK, ATTITUDE, THRUST, NOT_FINITE = 0, 1, 2, 3   # codes control_step returns
 
-def _sp(x: float, a: float) -> float:
-    """Scalar [x]^a = sign(x) |x|^a."""
-    return math.copysign(abs(x) ** a, x)
+# diagnostics array of control_step: (name, size) in order (the ControllerDiagnostics fields)
+DIAGNOSTICS = (("thrust", 1), ("thrust_rate", 1), ("thrust_accel", 1), ("e1", 3), ("e2", 3), ("e3", 3), ("e4", 3),
+               ("e_yaw", 1), ("e_yaw_rate", 1), ("xi2", 3), ("xi3", 3), ("xi4", 3), ("xi2_yaw", 1),
+               ("transition_moment", 3), ("saturated", 1))
+_SLOT = {}
+_i = 0
+for _name, _n in DIAGNOSTICS:
+    _SLOT[_name] = (_i, _n)
+    _i += _n
+N_DIAG = _i
+D_T, D_E1, D_XI2, D_EYAW, D_XI2Y, D_M, D_SAT = (_SLOT[n][0] for n in ("thrust", "e1", "xi2", "e_yaw", "xi2_yaw",
+                                                                        "transition_moment", "saturated"))
+
+# What control_step needs of the law and its configuration.
+LawParams = namedtuple("LawParams", "law use_estimate beta beta_yaw k k_yaw r guard_angle thrust_min command_limit "
+                                    "estimate_limit feedforward_order")
 
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    mode: str = "ft_do"
+    mode: str = "ft_do"                 # a registered law name or "pkg.module:Class"
     beta: tuple[float, float, float, float] = (2.0, 5.0, 20.0, 50.0)   # FT position gains
     beta_yaw: tuple[float, float] = (20.0, 50.0)                      # FT yaw gains
     k: tuple[float, float, float, float] = (2.0, 5.0, 20.0, 50.0)      # BS position gains
@@ -45,175 +70,243 @@ class ControllerConfig:
     estimate_limit: tuple[float, float, float, float] = (1e6, 1e6, 1e6, 1e6)
     feedforward_order: int = 2          # FT+DO: derivatives of dF fed forward (0, 1 or 2)
 
+    def powers(self) -> tuple[float, float, float, float, float]:
+        """r_1..r_5 = 1, 1 + tau, ..., 1 + 4 tau."""
+        tau = self.tau_exp
+        return (1.0, 1.0 + tau, 1.0 + 2 * tau, 1.0 + 3 * tau, 1.0 + 4 * tau)
 
-@dataclass
-class ControlOutput:
-    command: Vec                         # [col, lon, lat, ped] [rad]
-    diagnostics: dict = field(default_factory=dict)
+    def law_params(self, law: int, use_estimate: bool) -> LawParams:
+        a = np.array
+        return LawParams(law, use_estimate, a(self.beta, dtype=float), a(self.beta_yaw, dtype=float),
+                         a(self.k, dtype=float), a(self.k_yaw, dtype=float), a(self.powers()),
+                         float(self.guard_angle), float(self.thrust_min), a(self.command_limit, dtype=float),
+                         a(self.estimate_limit, dtype=float), int(self.feedforward_order))
 
 
-class TrackingController:
-    """One class for the three laws; ``mode`` picks FT+DO, FT or BS."""
+# ---------------------------------------------------------------------- the laws
+@kernel
+def clip(x, lim):
+    return min(lim, max(-lim, x))
 
-    def __init__(self, model: HeliModel, config: ControllerConfig = ControllerConfig()) -> None:
-        if config.mode not in MODES:
-            raise ValueError(f"controller mode {config.mode!r} is not one of {MODES}")
-        self.model = model
-        self.config = config
-        tau = config.tau_exp
-        self.r = (1.0, 1.0 + tau, 1.0 + 2 * tau, 1.0 + 3 * tau, 1.0 + 4 * tau)
-        self._J = tuple(model.J.ravel().tolist())
-        self._Jinv = tuple(model.Jinv.ravel().tolist())
-        self._A = tuple(model.A.ravel().tolist())
-        self._B = (float(model.B[0, 0]), 0.0, 0.0, 0.0, float(model.B[1, 0]), 0.0, 0.0, 0.0, float(model.B[2, 0]))
-        self._B2inv = tuple(model.B2inv.ravel().tolist())
-        self.reset()
 
-    def reset(self) -> None:
-        self.T = self.model.m * self.model.g     # T_m [N]
-        self.Td = 0.0                            # dT_m/dt [N/s]
+@kernel
+def ft_position(e1, e2, e3b, e4b, beta, r):
+    """FT chain of one axis, eqs. (26), (31), (36), (40): v and the virtual errors xi2..xi4."""
+    b1, b2, b3, b4 = beta[0], beta[1], beta[2], beta[3]
+    e2s = -b1 * spow(e1, r[1])
+    xi2 = spow(e2, 1.0 / r[1]) - spow(e2s, 1.0 / r[1])
+    e3s = -b2 * spow(xi2, r[2])
+    xi3 = spow(e3b, 1.0 / r[2]) - spow(e3s, 1.0 / r[2])
+    e4s = -b3 * spow(xi3, r[3])
+    xi4 = spow(e4b, 1.0 / r[3]) - spow(e4s, 1.0 / r[3])
+    return -b4 * spow(xi4, r[4]), xi2, xi3, xi4
 
-    # ------------------------------------------------------------------ laws
-    def _ft_position(self, e1, e2, e3b, e4b):
-        """Added-power-integrator chain, eqs. (26), (31), (36), (40), per axis (scalar math)."""
-        b1, b2, b3, b4 = self.config.beta
-        _, r2, r3, r4, r5 = self.r
-        i2, i3, i4 = 1.0 / r2, 1.0 / r3, 1.0 / r4
-        v, xi2, xi3, xi4 = [0.0] * 3, [0.0] * 3, [0.0] * 3, [0.0] * 3
+
+@kernel
+def bs_position(e1, e2, e3, e4, k):
+    """Backstepping of one axis: v = -k4 xi4 and xi2..xi4."""
+    xi2 = e2 + k[0] * e1
+    xi3 = e3 + k[1] * xi2
+    xi4 = e4 + k[2] * xi3
+    return -k[3] * xi4, xi2, xi3, xi4
+
+
+@kernel
+def ft_yaw(e1, e2, f_psi, z_psi, beta, r):
+    """FT yaw law: u_psi and xi2 of the yaw chain (z_psi: fed-forward yaw disturbance)."""
+    xi2 = spow(e2, 1 / r[1]) - spow(-beta[0] * spow(e1, r[1]), 1 / r[1])
+    return -beta[1] * spow(xi2, r[2]) - f_psi - z_psi, xi2
+
+
+@kernel
+def bs_yaw(e1, e2, f_psi, k):
+    """Backstepping yaw law: u_psi and xi2."""
+    xi2 = e2 + k[0] * e1
+    return -k[1] * xi2 - f_psi, xi2
+
+
+@kernel
+def control_step(air, c, t, P, V, euler, omega, ref, yaw_ref, est, thrust, dt, u, diag):
+    """Commands u for [t, t + dt] from the state at t; advances thrust = [T_m, dT_m] to t + dt.
+
+    ref (5, 3): P_d and derivatives; yaw_ref: [psi_d, dpsi_d, ddpsi_d]; est (6, 3):
+    DisturbanceEstimateValue.as_array() (read only when c.use_estimate). Fills diag
+    (DIAGNOSTICS layout). Returns (code, value): OK, or the guard that fired (ATTITUDE,
+    THRUST with the offending T_m, NOT_FINITE); thrust is not advanced then."""
+    m, g = air.m, air.g
+    phi, theta, psi = euler[0], euler[1], euler[2]
+    if abs(phi) > c.guard_angle or abs(theta) > c.guard_angle:
+        return ATTITUDE, 0.0
+    sf, cf = math.sin(phi), math.cos(phi)
+    st, ct = math.sin(theta), math.cos(theta)
+    R = rotation(phi, theta, psi)
+    p, q, r = omega[0], omega[1], omega[2]
+    T, Td = thrust[0], thrust[1]
+    Tm, Tdm = T / m, Td / m
+
+    # feed-forward (FT+DO): clipped estimates; zeros for FT and BS
+    lf, lfd, lfdd, lm = c.estimate_limit[0], c.estimate_limit[1], c.estimate_limit[2], c.estimate_limit[3]
+    zF, zFd, zFdd, zM = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
+    if c.use_estimate:
         for i in range(3):
-            e2s = -b1 * _sp(e1[i], r2)
-            x2 = _sp(e2[i], i2) - _sp(e2s, i2)
-            e3s = -b2 * _sp(x2, r3)
-            x3 = _sp(e3b[i], i3) - _sp(e3s, i3)
-            e4s = -b3 * _sp(x3, r4)
-            x4 = _sp(e4b[i], i4) - _sp(e4s, i4)
-            v[i], xi2[i], xi3[i], xi4[i] = -b4 * _sp(x4, r5), x2, x3, x4
-        return v, xi2, xi3, xi4
+            zF[i] = clip(est[0, i], lf)
+            zFd[i] = clip(est[1, i], lfd) if c.feedforward_order >= 1 else 0.0
+            zFdd[i] = clip(est[2, i], lfdd) if c.feedforward_order >= 2 else 0.0
+            zM[i] = clip(est[3, i], lm)
+    a1, a2 = T * zM[1], -T * zM[0]
 
-    # ------------------------------------------------------------------ step
-    def compute(self, t: float, position: Vec, velocity: Vec, euler: Vec, omega: Vec,
-                ref: ReferenceSample, est: DisturbanceEstimateValue | None, dt: float) -> ControlOutput:
-        """Commands for [t, t + dt] from the state at t; advances T_m, dT_m to t + dt.
-
-        Written with scalar floats (this runs once per control step in every runner).
-        """
-        mdl = self.model
-        m, g = mdl.m, mdl.g
-        cfg = self.config
-        phi, theta, psi = float(euler[0]), float(euler[1]), float(euler[2])
-        if abs(phi) > cfg.guard_angle or abs(theta) > cfg.guard_angle:
-            raise Diverged(t, f"attitude beyond the controller guard (roll {math.degrees(phi):.1f} deg, "
-                              f"pitch {math.degrees(theta):.1f} deg)")
-        sf, cf = math.sin(phi), math.cos(phi)
-        st, ct = math.sin(theta), math.cos(theta)
-        sp, cp = math.sin(psi), math.cos(psi)
-        R = ((ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp),
-             (ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp),
-             (-st, sf * ct, cf * ct))
-        p, q, r = float(omega[0]), float(omega[1]), float(omega[2])
-        we3 = (q, -p, 0.0)                                   # S(w) e3 = w x e3
-        wwe3 = (r * p, r * q, -(p * p + q * q))               # S(w)^2 e3 = w x (w x e3)
-        Rwe3 = [R[i][0] * we3[0] + R[i][1] * we3[1] for i in range(3)]
-        Rwwe3 = [R[i][0] * wwe3[0] + R[i][1] * wwe3[1] + R[i][2] * wwe3[2] for i in range(3)]
-        Re3 = (R[0][2], R[1][2], R[2][2])
-        T, Td = self.T, self.Td
-        Tm, Tdm = T / m, Td / m
-        Pd = ref.pos.tolist()
-        e1 = [float(position[i]) - Pd[0][i] for i in range(3)]
-        e2 = [float(velocity[i]) - Pd[1][i] for i in range(3)]
-        e3 = [(g if i == 2 else 0.0) - Tm * Re3[i] - Pd[2][i] for i in range(3)]
-        e4 = [-Tm * Rwe3[i] - Tdm * Re3[i] - Pd[3][i] for i in range(3)]
-        f_pe = [-Tm * Rwwe3[i] - 2.0 * Tdm * Rwe3[i] - Pd[4][i] for i in range(3)]
-
-        use_do = cfg.mode == "ft_do" and est is not None
-        if use_do:
-            lf, lfd, lfdd, lm = cfg.estimate_limit
-            order = cfg.feedforward_order
-            zF = [min(lf, max(-lf, v)) for v in est.force.tolist()]
-            zFd = [min(lfd, max(-lfd, v)) for v in est.force_rate.tolist()] if order >= 1 else [0.0] * 3
-            zFdd = [min(lfdd, max(-lfdd, v)) for v in est.force_accel.tolist()] if order >= 2 else [0.0] * 3
-            zM = [min(lm, max(-lm, v)) for v in est.moment.tolist()]
-            a1, a2 = T * zM[1], -T * zM[0]
-            zMP = [-(R[i][0] * a1 + R[i][1] * a2) / m for i in range(3)]
+    # error coordinates and the position law, per axis
+    uP = np.zeros(3)
+    for i in range(3):
+        Re3 = R[i][2]
+        Rwe3 = R[i][0] * q + R[i][1] * (-p)                         # R S(w) e3
+        Rwwe3 = R[i][0] * (r * p) + R[i][1] * (r * q) + R[i][2] * (-(p * p + q * q))   # R S(w)^2 e3
+        e1 = P[i] - ref[0, i]
+        e2 = V[i] - ref[1, i]
+        e3 = (g if i == 2 else 0.0) - Tm * Re3 - ref[2, i]
+        e4 = -Tm * Rwe3 - Tdm * Re3 - ref[3, i]
+        f_pe = -Tm * Rwwe3 - 2.0 * Tdm * Rwe3 - ref[4, i]
+        if c.law == LAW_BS:
+            v, xi2, xi3, xi4 = bs_position(e1, e2, e3, e4, c.k)
+            uP[i] = v - f_pe
         else:
-            zF = zFd = zFdd = zMP = zM = (0.0, 0.0, 0.0)
-        if cfg.mode == "bs":
-            k1, k2, k3, k4 = cfg.k
-            xi2 = [e2[i] + k1 * e1[i] for i in range(3)]
-            xi3 = [e3[i] + k2 * xi2[i] for i in range(3)]
-            xi4 = [e4[i] + k3 * xi3[i] for i in range(3)]
-            uP = [-k4 * xi4[i] - f_pe[i] for i in range(3)]
-        else:
-            v, xi2, xi3, xi4 = self._ft_position(e1, e2, [e3[i] + zF[i] for i in range(3)],
-                                                 [e4[i] + zFd[i] for i in range(3)])
-            uP = [v[i] - f_pe[i] - zMP[i] - zFdd[i] for i in range(3)]
+            zMP = -(R[i][0] * a1 + R[i][1] * a2) / m
+            v, xi2, xi3, xi4 = ft_position(e1, e2, e3 + zF[i], e4 + zFd[i], c.beta, c.r)
+            uP[i] = v - f_pe - zMP - zFdd[i]
+        diag[D_E1 + i], diag[D_E1 + 3 + i], diag[D_E1 + 6 + i], diag[D_E1 + 9 + i] = e1, e2, e3, e4
+        diag[D_XI2 + i], diag[D_XI2 + 3 + i], diag[D_XI2 + 6 + i] = xi2, xi3, xi4
 
-        # input mapping, eqs. (50)-(52): w = -m R^T u_P = [T M_theta, -T M_phi, dd T]
-        wv = [-m * (R[0][j] * uP[0] + R[1][j] * uP[1] + R[2][j] * uP[2]) for j in range(3)]
-        M_theta = wv[0] / T
-        M_phi = -wv[1] / T
-        Tdd = wv[2]
+    # input mapping, eqs. (50)-(52): w = -m R^T u_P = [T M_theta, -T M_phi, dd T]
+    w0 = -m * (R[0][0] * uP[0] + R[1][0] * uP[1] + R[2][0] * uP[2])
+    w1 = -m * (R[0][1] * uP[0] + R[1][1] * uP[1] + R[2][1] * uP[2])
+    Tdd = -m * (R[0][2] * uP[0] + R[1][2] * uP[1] + R[2][2] * uP[2])
+    M_theta = w0 / T
+    M_phi = -w1 / T
 
-        # yaw subsystem (needs M_theta from the position loop)
-        dphi = p + (sf * q + cf * r) * st / ct
-        dtheta = cf * q - sf * r
-        dpsi = (sf * q + cf * r) / ct
-        e_psi1 = (psi - ref.yaw + math.pi) % (2.0 * math.pi) - math.pi
-        e_psi2 = dpsi - ref.yaw_rate
-        f_psi = ((cf * q - sf * r) * dphi / ct + (sf * q + cf * r) * st * dtheta / (ct * ct)
-                 + (sf / ct) * M_theta - ref.yaw_accel)
-        if cfg.mode == "bs":
-            k1y, k2y = cfg.k_yaw
-            xi2y = e_psi2 + k1y * e_psi1
-            u_psi = -k2y * xi2y - f_psi
-        else:
-            b1y, b2y = cfg.beta_yaw
-            _, r2, r3, _, _ = self.r
-            zMpsi = (sf * zM[1] + cf * zM[2]) / ct if use_do else 0.0
-            xi2y = _sp(e_psi2, 1 / r2) - _sp(-b1y * _sp(e_psi1, r2), 1 / r2)
-            u_psi = -b2y * _sp(xi2y, r3) - f_psi - zMpsi
-        M_psi = (ct / cf) * u_psi
+    # yaw subsystem (needs M_theta from the position loop)
+    dphi, dtheta, dpsi = euler_rates(phi, theta, p, q, r)
+    e_psi1 = (psi - yaw_ref[0] + math.pi) % (2.0 * math.pi) - math.pi
+    e_psi2 = dpsi - yaw_ref[1]
+    f_psi = ((cf * q - sf * r) * dphi / ct + (sf * q + cf * r) * st * dtheta / (ct * ct)
+             + (sf / ct) * M_theta - yaw_ref[2])
+    if c.law == LAW_BS:
+        u_psi, xi2y = bs_yaw(e_psi1, e_psi2, f_psi, c.k_yaw)
+    else:
+        z_psi = (sf * zM[1] + cf * zM[2]) / ct if c.use_estimate else 0.0
+        u_psi, xi2y = ft_yaw(e_psi1, e_psi2, f_psi, z_psi, c.beta_yaw, c.r)
+    M_psi = (ct / cf) * u_psi
 
-        # dynamic extension: T_m, dT_m over the period; the collective uses mid-period thrust
-        T_mid = T + 0.5 * dt * Td + 0.125 * dt * dt * Tdd
-        T_next = T + dt * Td + 0.5 * dt * dt * Tdd
-        Td_next = Td + dt * Tdd
-        if not (T_next > cfg.thrust_min and T_mid > cfg.thrust_min):
-            raise Diverged(t, f"thrust T_m = {min(T_next, T_mid):.2f} N below the guard {cfg.thrust_min} N")
-        w_heave = Re3[0] * float(velocity[0]) + Re3[1] * float(velocity[1]) + Re3[2] * float(velocity[2])
-        col = -(T_mid / m - g + mdl.Z_w * w_heave) / mdl.Z_col
-        # [lon, lat, ped] = B2^-1 (M + J^-1 (w x J w) - A w - B1 col), eq. (53) corrected
-        gy = self._gyro(p, q, r)
-        A, B, B2i = self._A, self._B, self._B2inv
-        rest = (M_phi + gy[0] - A[0] * p - A[1] * q - B[0] * col,
-                M_theta + gy[1] - A[3] * p - A[4] * q - B[4] * col,
-                M_psi + gy[2] - A[8] * r - B[8] * col)
-        lon = B2i[0] * rest[0] + B2i[1] * rest[1] + B2i[2] * rest[2]
-        lat = B2i[3] * rest[0] + B2i[4] * rest[1] + B2i[5] * rest[2]
-        ped = B2i[6] * rest[0] + B2i[7] * rest[1] + B2i[8] * rest[2]
-        u = [col, lon, lat, ped]
-        if not all(math.isfinite(x) for x in u):
-            raise Diverged(t, "controller output is not finite")
-        saturated = False
-        for i, lim in enumerate(cfg.command_limit):
-            if abs(u[i]) > lim:
-                u[i] = math.copysign(lim, u[i])
-                saturated = True
-        self.T, self.Td = T_next, Td_next
-        diag = {
-            "mode": MODE_CODES[cfg.mode], "thrust": T, "thrust_rate": Td, "thrust_accel": Tdd,
-            "e1": e1, "e2": e2, "e3": e3, "e4": e4, "e_yaw": e_psi1, "e_yaw_rate": e_psi2,
-            "xi2": list(xi2), "xi3": list(xi3), "xi4": list(xi4), "xi2_yaw": xi2y,
-            "transition_moment": [M_phi, M_theta, M_psi], "saturated": saturated,
-        }
-        return ControlOutput(np.array(u), diag)
+    # dynamic extension: T_m, dT_m over the period; the collective uses mid-period thrust
+    T_mid = T + 0.5 * dt * Td + 0.125 * dt * dt * Tdd
+    T_next = T + dt * Td + 0.5 * dt * dt * Tdd
+    Td_next = Td + dt * Tdd
+    if not (T_next > c.thrust_min and T_mid > c.thrust_min):
+        return THRUST, min(T_next, T_mid)
+    w_heave = R[0][2] * V[0] + R[1][2] * V[1] + R[2][2] * V[2]
+    col = -(T_mid / m - g + air.Z_w * w_heave) / air.Z_col
+    # [lon, lat, ped] = B2^-1 (M + J^-1 (w x J w) - A w - B1 col), eq. (53) corrected
+    gy = gyroscopic(air.J, air.Jinv, (p, q, r))
+    A, B, B2i = air.A, air.B, air.B2inv
+    rest0 = M_phi + gy[0] - A[0, 0] * p - A[0, 1] * q - B[0, 0] * col
+    rest1 = M_theta + gy[1] - A[1, 0] * p - A[1, 1] * q - B[1, 0] * col
+    rest2 = M_psi + gy[2] - A[2, 2] * r - B[2, 0] * col
+    u[0] = col
+    for i in range(3):
+        u[1 + i] = B2i[i, 0] * rest0 + B2i[i, 1] * rest1 + B2i[i, 2] * rest2
+    for i in range(4):
+        if not math.isfinite(u[i]):
+            return NOT_FINITE, 0.0
+    saturated = 0.0
+    for i in range(4):
+        if abs(u[i]) > c.command_limit[i]:
+            u[i] = math.copysign(c.command_limit[i], u[i])
+            saturated = 1.0
+    thrust[0], thrust[1] = T_next, Td_next
+    diag[D_T], diag[D_T + 1], diag[D_T + 2] = T, Td, Tdd
+    diag[D_EYAW], diag[D_EYAW + 1], diag[D_XI2Y] = e_psi1, e_psi2, xi2y
+    diag[D_M], diag[D_M + 1], diag[D_M + 2] = M_phi, M_theta, M_psi
+    diag[D_SAT] = saturated
+    return OK, 0.0
 
-    def _gyro(self, p: float, q: float, r: float) -> tuple[float, float, float]:
-        """J^-1 (w x J w) [rad/s^2] (HeliModel.gyroscopic is minus this)."""
-        J, Ji = self._J, self._Jinv
-        h1 = J[0] * p + J[2] * r
-        h2 = J[4] * q
-        h3 = J[6] * p + J[8] * r
-        c1, c2, c3 = q * h3 - r * h2, r * h1 - p * h3, p * h2 - q * h1
-        return (Ji[0] * c1 + Ji[1] * c2 + Ji[2] * c3, Ji[3] * c1 + Ji[4] * c2 + Ji[5] * c3,
-                Ji[6] * c1 + Ji[7] * c2 + Ji[8] * c3)
+
+def guard_message(code: int, value: float, euler, thrust_min: float) -> str:
+    """The reason of a control_step guard code."""
+    if code == ATTITUDE:
+        return (f"attitude beyond the controller guard (roll {math.degrees(euler[0]):.1f} deg, "
+                f"pitch {math.degrees(euler[1]):.1f} deg)")
+    if code == THRUST:
+        return f"thrust T_m = {value:.2f} N below the guard {thrust_min} N"
+    return "controller output is not finite"
+
+
+def diagnostics_dict(diag: Vec, mode_code: int) -> dict:
+    """The diagnostics array as the dict the controller node publishes."""
+    out: dict = {"mode": mode_code}
+    for name, n in DIAGNOSTICS:
+        i, _ = _SLOT[name]
+        out[name] = float(diag[i]) if n == 1 else diag[i:i + n].tolist()
+    out["saturated"] = bool(out["saturated"])
+    return out
+
+
+# ---------------------------------------------------------------------- built-in plugins
+class TrackingLaw:
+    """A built-in law: the ``ControllerPlugin`` protocol around ``control_step``.
+
+    ``reset(model, params, dt)`` once, then ``compute(t, state, reference, estimate)`` per
+    step -> command [col, lon, lat, ped] [rad]; ``diagnostics`` is the last step's dict.
+    Raises heli_sim.errors.Diverged when a guard fires."""
+
+    name = ""
+    law = LAW_FT
+    uses_estimate = False
+
+    def reset(self, model: HeliModel, params: ControllerConfig, dt: float) -> None:
+        self.model = model
+        self.config = params
+        self.dt = float(dt)
+        self.params = params.law_params(self.law, self.uses_estimate)
+        self.mode_code = MODE_CODES[self.name]
+        self.thrust = np.array([model.m * model.g, 0.0])      # T_m [N], dT_m [N/s]
+        self.diag = np.zeros(N_DIAG)
+        self.diagnostics: dict = {}
+        self._zero = np.zeros((6, 3))
+
+    def compute(self, t: float, state, reference: ReferenceSample,
+                estimate: DisturbanceEstimateValue | None = None) -> Vec:
+        est = self._zero if estimate is None or not self.uses_estimate else estimate.as_array()
+        u = np.zeros(4)
+        yaw = np.array([reference.yaw, reference.yaw_rate, reference.yaw_accel], dtype=float)
+        f64 = np.asarray
+        code, value = control_step(self.model.airframe, self.params, float(t), f64(state.position, dtype=float),
+                                   f64(state.velocity, dtype=float), f64(state.euler, dtype=float),
+                                   f64(state.omega, dtype=float), f64(reference.pos, dtype=float), yaw, est,
+                                   self.thrust, self.dt, u, self.diag)
+        if code != OK:
+            raise Diverged(t, guard_message(code, value, state.euler, self.config.thrust_min))
+        self.diagnostics = diagnostics_dict(self.diag, self.mode_code)
+        return u
+
+
+class FtDoController(TrackingLaw):
+    """FT+DO: the finite-time law with the HOSMDO estimates fed forward (paper eqs. 26-53)."""
+
+    name = "ft_do"
+    law = LAW_FT
+    uses_estimate = True
+
+
+class FtController(TrackingLaw):
+    """FT: the same finite-time law with every estimate zero."""
+
+    name = "ft"
+    law = LAW_FT
+    uses_estimate = False
+
+
+class BsController(TrackingLaw):
+    """BS: backstepping with the same gains, no estimates."""
+
+    name = "bs"
+    law = LAW_BS
+    uses_estimate = False

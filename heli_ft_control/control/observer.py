@@ -6,11 +6,15 @@ For each scalar channel  dx/dt = f(t) + d(t), x measured, f known:
   v2 = z3 - l2 L^(1/2) [z2 - v1]^(1/2),  dz2 = v2
   dz3 = -l3 L sign(z3 - v2)
 so z1 -> d, z2 -> d', z3 -> d''. L bounds |d'''|. Discretised with explicit Euler at the
-control period.
+control period (docs/MODEL.md, "HOSMDO").
 
-Channels (physical coordinates, spec section 6): force x = V (earth), f = nominal
+Channels (physical coordinates, docs/MODEL.md "HOSMDO"): force x = V (earth), f = nominal
 translational acceleration with the applied collective; moment x = omega (body), f =
 nominal angular acceleration with the applied command. Six independent scalar channels.
+
+``hosmdo_step`` and ``observer_step`` are the compiled kernels; ``DisturbanceObserver``
+(the built-in ``ObserverPlugin``, see ``heli_ft_control.control.plugins``) wraps them for
+the observer node and the Python loop.
 """
 from __future__ import annotations
 
@@ -19,7 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from heli_sim.model import HeliModel, rotation
+from heli_sim.jit import kernel
+from heli_sim.kinematics import rotation, sign, spow
+from heli_sim.model import HeliModel, angular_accel, translational_accel
 
 Vec = NDArray[np.float64]
 
@@ -31,45 +37,53 @@ class ObserverConfig:
     L_moment: tuple[float, float, float] = (10.0, 10.0, 20.0)      # bound on |dM'''| [rad/s^5]
 
 
-class Hosmdo:
-    """Vector HOSMDO over n independent channels; ``update(x, f, dt)`` is one Euler step."""
+def hosmdo_gains(L, lambdas=(3.0, 2.0, 1.5, 1.1)) -> Vec:
+    """Rows l0 L^(1/4), l1 L^(1/3), l2 L^(1/2), l3 L per channel, shape (4, n)."""
+    L = np.asarray(L, dtype=float)
+    l0, l1, l2, l3 = lambdas
+    return np.array([l0 * L ** 0.25, l1 * L ** (1.0 / 3.0), l2 * L ** 0.5, l3 * L])
 
-    def __init__(self, L: Vec, lambdas=(3.0, 2.0, 1.5, 1.1)) -> None:
-        self.L = np.asarray(L, dtype=float)
-        l0, l1, l2, l3 = lambdas
-        self.k0 = l0 * self.L ** 0.25
-        self.k1 = l1 * self.L ** (1.0 / 3.0)
-        self.k2 = l2 * self.L ** 0.5
-        self.k3 = l3 * self.L
-        self.z = np.zeros((4, self.L.size))
-        self.initialised = False
 
-    def reset(self, x0: Vec | None = None) -> None:
-        self.z[:] = 0.0
-        if x0 is not None:
-            self.z[0] = x0
-            self.initialised = True
-        else:
-            self.initialised = False
+@kernel
+def hosmdo_step(z, k, x, f, dt):
+    """One explicit Euler step of eq. (20) for every channel i: z[:, i] from x[i], f[i] over dt."""
+    for i in range(z.shape[1]):
+        z0, z1, z2, z3 = z[0, i], z[1, i], z[2, i], z[3, i]
+        v0 = z1 - k[0, i] * spow(z0 - x[i], 0.75)
+        v1 = z2 - k[1, i] * spow(z1 - v0, 2.0 / 3.0)
+        v2 = z3 - k[2, i] * spow(z2 - v1, 0.5)
+        dz3 = -k[3, i] * sign(z3 - v2)
+        z[0, i] = z0 + dt * (f[i] + v0)
+        z[1, i] = z1 + dt * v1
+        z[2, i] = z2 + dt * v2
+        z[3, i] = z3 + dt * dz3
 
-    def update(self, x: Vec, f: Vec, dt: float) -> None:
-        """Advance z by dt using the measurement x and the known part f over that interval."""
-        if not self.initialised:
-            self.reset(np.asarray(x, dtype=float))
-        z0, z1, z2, z3 = self.z
-        e0 = z0 - x
-        v0 = z1 - self.k0 * np.sign(e0) * np.abs(e0) ** 0.75
-        e1 = z1 - v0
-        v1 = z2 - self.k1 * np.sign(e1) * np.abs(e1) ** (2.0 / 3.0)
-        e2 = z2 - v1
-        v2 = z3 - self.k2 * np.sign(e2) * np.sqrt(np.abs(e2))
-        dz3 = -self.k3 * np.sign(z3 - v2)
-        self.z = np.array([z0 + dt * (f + v0), z1 + dt * v1, z2 + dt * v2, z3 + dt * dz3])
 
-    @property
-    def estimate(self) -> Vec:
-        """[d, d', d''] per channel, shape (3, n)."""
-        return self.z[1:4]
+@kernel
+def observer_step(z, k, prev, started, V, euler, omega, u_prev, dt, air):
+    """Step k of the force and moment HOSMDOs (channels 0-2 force, earth; 3-5 moment, body).
+
+    ``prev`` (9) holds [V, Theta, omega] of step k-1; u_prev = u_{k-1} was applied over
+    [t_{k-1}, t_k]. The first step (``started`` false) only sets z0 = [V, omega]. The
+    estimate of step k is z[1:4]. Returns true (started)."""
+    if not started:
+        z[:, :] = 0.0
+        for i in range(3):
+            z[0, i] = V[i]
+            z[0, 3 + i] = omega[i]
+    else:
+        Vp = (prev[0], prev[1], prev[2])
+        Wp = (prev[6], prev[7], prev[8])
+        fF = translational_accel(air, rotation(prev[3], prev[4], prev[5]), Vp, u_prev[0])
+        fM = angular_accel(air, Wp, (u_prev[0], u_prev[1], u_prev[2], u_prev[3]))
+        x = np.array([Vp[0], Vp[1], Vp[2], Wp[0], Wp[1], Wp[2]])
+        f = np.array([fF[0], fF[1], fF[2], fM[0], fM[1], fM[2]])
+        hosmdo_step(z, k, x, f, dt)
+    for i in range(3):
+        prev[i] = V[i]
+        prev[3 + i] = euler[i]
+        prev[6 + i] = omega[i]
+    return True
 
 
 @dataclass
@@ -88,38 +102,52 @@ class DisturbanceEstimateValue:
         z = np.zeros(3)
         return DisturbanceEstimateValue(z, z, z, z, z, z)
 
+    @staticmethod
+    def from_z(z: Vec) -> "DisturbanceEstimateValue":
+        """From the HOSMDO state z (4, 6): rows 1..3 are d, d', d'' of channels force 0-2, moment 3-5."""
+        return DisturbanceEstimateValue(z[1, 0:3].copy(), z[2, 0:3].copy(), z[3, 0:3].copy(),
+                                        z[1, 3:6].copy(), z[2, 3:6].copy(), z[3, 3:6].copy())
+
+    def as_array(self) -> Vec:
+        """Rows force, force_rate, force_accel, moment, moment_rate, moment_accel: shape (6, 3)."""
+        return np.array([self.force, self.force_rate, self.force_accel,
+                         self.moment, self.moment_rate, self.moment_accel], dtype=float)
+
 
 class DisturbanceObserver:
-    """Force and moment HOSMDOs fed with measured V, omega and the applied command."""
+    """Force and moment HOSMDOs fed with measured V, omega and the applied command.
 
-    def __init__(self, model: HeliModel, config: ObserverConfig = ObserverConfig()) -> None:
+    ``ObserverPlugin``: ``reset(model, params, dt)``, ``update(state, u_prev) -> estimate``;
+    ``update_arrays`` is the same step with plain arrays."""
+
+    name = "hosmdo"
+
+    def __init__(self, model: HeliModel | None = None, config: ObserverConfig | None = None,
+                 dt: float | None = None) -> None:
+        if model is not None:
+            self.reset(model, config or ObserverConfig(), dt)
+
+    def reset(self, model: HeliModel, params: ObserverConfig, dt: float | None = None) -> None:
         self.model = model
-        self.config = config
-        # channels 0-2: force (earth), 3-5: moment (body)
-        self.hosmdo = Hosmdo(np.concatenate([config.L_force, config.L_moment]), config.lambdas)
-        self._prev: tuple[Vec, Vec, Vec, Vec] | None = None
+        self.config = params
+        self.dt = dt
+        self.gains = hosmdo_gains(np.concatenate([params.L_force, params.L_moment]), params.lambdas)
+        self.z = np.zeros((4, 6))
+        self._prev = np.zeros(9)
+        self._started = False
 
-    def reset(self) -> None:
-        self.hosmdo.reset()
-        self._prev = None
+    def update(self, state, u_prev, dt: float | None = None) -> DisturbanceEstimateValue:
+        """Estimate at step k from state_k (a VehicleState) and u_{k-1}."""
+        return self.update_arrays(state.velocity, state.euler, state.omega, u_prev, dt)
 
-    def update(self, velocity: Vec, euler: Vec, omega: Vec, u_prev: Vec, dt: float) -> DisturbanceEstimateValue:
+    def update_arrays(self, velocity, euler, omega, u_prev, dt: float | None = None) -> DisturbanceEstimateValue:
         """Step k: state_k measured; u_prev = u_{k-1} was applied over [t_{k-1}, t_k].
 
         Integrates the observer over that interval with the (state_{k-1}, u_{k-1}) model and
-        the measurement at t_{k-1}, then returns the estimate at t_k.
-        """
-        velocity = np.asarray(velocity, dtype=float)
-        omega = np.asarray(omega, dtype=float)
-        if self._prev is None:
-            self.hosmdo.reset(np.concatenate([velocity, omega]))
-        else:
-            v_prev, e_prev, w_prev, _ = self._prev
-            R = rotation(e_prev)
-            f_force = self.model.translational_accel(R, v_prev, float(u_prev[0]))
-            f_moment = self.model.angular_accel(w_prev, np.asarray(u_prev, dtype=float))
-            self.hosmdo.update(np.concatenate([v_prev, w_prev]), np.concatenate([f_force, f_moment]), dt)
-        self._prev = (velocity, np.asarray(euler, dtype=float), omega, np.asarray(u_prev, dtype=float))
-        z = self.hosmdo.estimate
-        return DisturbanceEstimateValue(z[0, 0:3].copy(), z[1, 0:3].copy(), z[2, 0:3].copy(),
-                                        z[0, 3:6].copy(), z[1, 3:6].copy(), z[2, 3:6].copy())
+        the measurement at t_{k-1}, then returns the estimate at t_k."""
+        dt = self.dt if dt is None else dt
+        f64 = np.asarray
+        self._started = observer_step(self.z, self.gains, self._prev, self._started, f64(velocity, dtype=float),
+                                      f64(euler, dtype=float), f64(omega, dtype=float), f64(u_prev, dtype=float),
+                                      float(dt), self.model.airframe)
+        return DisturbanceEstimateValue.from_z(self.z)

@@ -5,7 +5,8 @@ t >  t_s: P_d = [A_x (1 - cos(w (t - t_s))), A_y sin(2 w (t - t_s)), -h (1 - e^{
           w = 2 pi / T.  psi_d = 0.
 The paper's reference has a velocity step of A_y 2w (5.46 m/s) in y at t_s. ``smooth_switch``
 > 0 optionally blends the figure-8 in over that many seconds with a C4 ramp (not the
-paper's setting; default 0).
+paper's setting; default 0). docs/MODEL.md, "Reference". ``reference_sample`` is the
+compiled kernel; ``Reference`` wraps it for the reference node and the Python loop.
 """
 from __future__ import annotations
 
@@ -14,6 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+
+from heli_sim.jit import kernel
+
+# C4 ramp b(s) = 126 s^5 - 420 s^6 + 540 s^7 - 315 s^8 + 70 s^9, coefficients of s^0..s^9
+_RAMP = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 126.0, -420.0, 540.0, -315.0, 70.0])
+_BINOMIAL = np.array([[1, 0, 0, 0, 0], [1, 1, 0, 0, 0], [1, 2, 1, 0, 0], [1, 3, 3, 1, 0], [1, 4, 6, 4, 1]],
+                     dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -25,6 +33,11 @@ class ReferenceConfig:
     y_amplitude: float = 10.0       # A_y [m]
     period: float = 23.0            # T [s]
     smooth_switch: float = 0.0      # blend time [s]; 0 = the paper's step
+
+    def as_array(self) -> NDArray[np.float64]:
+        """The parameters in the order ``reference_sample`` takes them."""
+        return np.array([self.switch_time, self.climb_height, self.climb_rate, self.x_amplitude,
+                         self.y_amplitude, self.period, self.smooth_switch], dtype=float)
 
 
 @dataclass
@@ -38,54 +51,72 @@ class ReferenceSample:
     yaw_accel: float = 0.0
 
 
-def _blend(t: float, T: float) -> list[float]:
-    """C4 ramp b(s) = 126 s^5 - 420 s^6 + 540 s^7 - 315 s^8 + 70 s^9 on [0, T], derivatives 0..4."""
+@kernel
+def _ramp(t, T, b):
+    """b(t / T) and its time derivatives 0..4 into b (0 before the blend, 1 after)."""
+    b[:] = 0.0
     if t <= 0.0:
-        return [0.0] * 5
+        return
     if t >= T:
-        return [1.0, 0.0, 0.0, 0.0, 0.0]
+        b[0] = 1.0
+        return
     s = t / T
-    c = [0, 0, 0, 0, 0, 126.0, -420.0, 540.0, -315.0, 70.0]
-    out = []
-    coeffs = c
+    c = _RAMP.copy()
     for k in range(5):
-        val = sum(a * s ** (i - 0) for i, a in enumerate(coeffs) if a != 0.0)
-        out.append(val / T ** k)
-        coeffs = [i * a for i, a in enumerate(coeffs)][1:] + [0.0]
-    return out
+        val = 0.0
+        for i in range(10):
+            if c[i] != 0.0:
+                val += c[i] * s ** float(i)
+        b[k] = val / T ** float(k)
+        for i in range(9):          # differentiate the polynomial once
+            c[i] = (i + 1) * c[i + 1]
+        c[9] = 0.0
+
+
+@kernel
+def _blend_in(b, f):
+    """f <- derivatives 0..4 of the product b f (Leibniz rule)."""
+    g = f.copy()
+    for n in range(5):
+        acc = 0.0
+        for k in range(n + 1):
+            acc += _BINOMIAL[n, k] * b[k] * g[n - k]
+        f[n] = acc
+
+
+@kernel
+def reference_sample(t, c, out):
+    """P_d(t) and derivatives 0..4 into out (5, 3) for parameters c = ReferenceConfig.as_array()."""
+    switch_time, h, k, ax, ay, period, smooth = c[0], c[1], c[2], c[3], c[4], c[5], c[6]
+    out[:, :] = 0.0
+    e = math.exp(-k * t)
+    out[0, 2] = -h * (1.0 - e)
+    for n in range(1, 5):
+        # d^n/dt^n [-h (1 - e^{-k t})] = -h * (-(-k)^n e^{-k t})
+        out[n, 2] = h * (-k) ** float(n) * e       # float powers: libm pow, as in CPython
+    if t > switch_time:
+        tau = t - switch_time
+        w = 2.0 * math.pi / period
+        cx, sx = math.cos(w * tau), math.sin(w * tau)
+        cy, sy = math.cos(2 * w * tau), math.sin(2 * w * tau)
+        w2 = 2.0 * w
+        fx = np.array([ax * (1 - cx), ax * w * sx, ax * w ** 2.0 * cx, -ax * w ** 3.0 * sx, -ax * w ** 4.0 * cx])
+        fy = np.array([ay * sy, ay * w2 * cy, -ay * w2 ** 2.0 * sy, -ay * w2 ** 3.0 * cy, ay * w2 ** 4.0 * sy])
+        if smooth > 0.0:
+            b = np.zeros(5)
+            _ramp(tau, smooth, b)
+            _blend_in(b, fx)
+            _blend_in(b, fy)
+        out[:, 0] = fx
+        out[:, 1] = fy
 
 
 class Reference:
     def __init__(self, config: ReferenceConfig = ReferenceConfig()) -> None:
         self.config = config
+        self._c = config.as_array()
 
     def sample(self, t: float) -> ReferenceSample:
-        c = self.config
         out = np.zeros((5, 3))
-        e = math.exp(-c.climb_rate * t)
-        h, k = c.climb_height, c.climb_rate
-        out[0, 2] = -h * (1.0 - e)
-        for n in range(1, 5):
-            # d^n/dt^n [-h (1 - e^{-k t})] = -h * (-(-k)^n e^{-k t})
-            out[n, 2] = h * (-k) ** n * e
-        if t > c.switch_time:
-            tau = t - c.switch_time
-            w = 2.0 * math.pi / c.period
-            cx, sx = math.cos(w * tau), math.sin(w * tau)
-            cy, sy = math.cos(2 * w * tau), math.sin(2 * w * tau)
-            ax, ay, w2 = c.x_amplitude, c.y_amplitude, 2.0 * w
-            fx = [ax * (1 - cx), ax * w * sx, ax * w ** 2 * cx, -ax * w ** 3 * sx, -ax * w ** 4 * cx]
-            fy = [ay * sy, ay * w2 * cy, -ay * w2 ** 2 * sy, -ay * w2 ** 3 * cy, ay * w2 ** 4 * sy]
-            if c.smooth_switch > 0.0:
-                b = _blend(tau, c.smooth_switch)
-                fx = _leibniz(b, fx)
-                fy = _leibniz(b, fy)
-            out[:, 0] = fx
-            out[:, 1] = fy
+        reference_sample(float(t), self._c, out)
         return ReferenceSample(t=t, pos=out)
-
-
-def _leibniz(b: list[float], f: list[float]) -> list[float]:
-    """Derivatives 0..4 of the product b f from those of b and f."""
-    binom = [[1], [1, 1], [1, 2, 1], [1, 3, 3, 1], [1, 4, 6, 4, 1]]
-    return [sum(binom[n][k] * b[k] * f[n - k] for k in range(n + 1)) for n in range(5)]

@@ -16,7 +16,9 @@ from heli_sim.errors import Diverged
 
 from heli_ft_control import topics
 from heli_ft_control.config import controller_config_from, model_from
-from heli_ft_control.control.controllers import MODE_CODES, TrackingController
+from heli_ft_control.control.controllers import MODE_CODES
+from heli_ft_control.control.plugins import load_controller
+from heli_ft_control.records import VehicleState
 from heli_ft_control.ros.common import LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS, HeliNode, raw_decoder, run_node
 from heli_ft_control.ros.conversions import (command_to_msg, diagnostics_to_msg, estimate_from_dict, estimate_values,
                           reference_from_dict, reference_values, state_from_dict, state_values)
@@ -25,8 +27,9 @@ from heli_ft_control.ros.conversions import (command_to_msg, diagnostics_to_msg,
 class ControllerNode(HeliNode):
     def __init__(self) -> None:
         super().__init__("controller")
-        self.controller = TrackingController(model_from(self.values), controller_config_from(self.values))
         self.mode = self.values["mode"]
+        self.controller = load_controller(self.mode)
+        self.controller.reset(model_from(self.values), controller_config_from(self.values), self.dt)
         self.states: dict[int, dict] = {}
         self.refs: dict[int, TrajectoryReference] = {}
         self.ests: dict[int, DisturbanceEstimate] = {}
@@ -42,7 +45,7 @@ class ControllerNode(HeliNode):
         self.create_subscription(TrajectoryReference, topics.REFERENCE, self.on_ref, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(DisturbanceEstimate, topics.ESTIMATE, self.on_est, LOCKSTEP_SUB_QOS, raw=True)
         self.ready_when([self.cmd_pub], [topics.STATE, topics.REFERENCE]
-                        + ([topics.ESTIMATE] if self.mode == "ft_do" else []))
+                        + ([topics.ESTIMATE] if self.controller.uses_estimate else []))
 
     def on_state(self, raw: bytes) -> None:
         k, d = self.decode_checked(self.decode_state, raw, state_values, "state")
@@ -63,7 +66,7 @@ class ControllerNode(HeliNode):
             self.process()
 
     def process(self) -> None:
-        need_est = self.mode == "ft_do"
+        need_est = self.controller.uses_estimate
         while (not self.tripped and self.next_k in self.states and self.next_k in self.refs
                and (not need_est or self.next_k in self.ests)):
             k = self.next_k
@@ -76,8 +79,8 @@ class ControllerNode(HeliNode):
             self.stamp_of(k, diag.header.stamp)
             diag.mode = MODE_CODES[self.mode]
             try:
-                out = self.controller.compute(t, s["position"], s["velocity"], s["euler"], s["angular_velocity"],
-                                              ref, est, self.dt)
+                state = VehicleState(s["position"], s["velocity"], s["euler"], s["angular_velocity"])
+                command = self.controller.compute(t, state, ref, est)
             except Diverged as exc:
                 self.tripped = True
                 diag.guard_tripped = True
@@ -91,9 +94,9 @@ class ControllerNode(HeliNode):
                 return
             cmd = ActuatorCommand()
             self.stamp_of(k, cmd.header.stamp)
-            command_to_msg(cmd, out.command)
+            command_to_msg(cmd, command)
             self.cmd_pub.publish(cmd)
-            diagnostics_to_msg(diag, out.diagnostics)
+            diagnostics_to_msg(diag, self.controller.diagnostics)
             diag.rejected_inputs = self.rejected
             self.diag_pub.publish(diag)
             self.next_k += 1

@@ -59,7 +59,8 @@ class ObserverNode(HeliNode):
                 u_prev = (0.0, 0.0, 0.0, 0.0)
             self.last_cmd = u_prev
             s = self.states.pop(k)
-            est = self.observer.update(s["velocity"], s["euler"], s["angular_velocity"], np.asarray(u_prev), self.dt)
+            est = self.observer.update_arrays(s["velocity"], s["euler"], s["angular_velocity"], np.asarray(u_prev),
+                                              self.dt)
             msg = DisturbanceEstimate()
             self.stamp_of(k, msg.header.stamp)
             estimate_to_msg(msg, est)

@@ -1,85 +1,129 @@
-"""In-process closed loop: the very classes the ROS nodes wrap, wired at the graph's rates.
+"""In-process closed loop: the very kernels and classes the ROS nodes use, wired at the graph's rates.
 
 Step k (t_k = k T_c), the same order as the lockstep graph:
   plant publishes state_k and truth_k; reference gives ref_k;
   observer: estimate_k from state_k and u_{k-1};
   controller: u_k from state_k, ref_k, estimate_k; plant integrates [t_k, t_k+1] with u_k.
+
+A built-in law with the built-in observer runs as one compiled loop
+(``heli_ft_control.sim.kernel.closed_loop``); any other controller or observer plugin
+runs in a Python loop around the same plant, reference and observer objects the nodes
+use. Both give the same result bit for bit (test_fast_core.py).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
-from numpy.typing import NDArray
 
 from heli_sim.errors import Diverged
-from heli_sim.plant import Plant
+from heli_sim.plant import Plant, guard_reason
 
 from heli_ft_control.config import RunConfig
-from heli_ft_control.control.controllers import TrackingController
-from heli_ft_control.metrics import tracking_metrics
+from heli_ft_control.control.controllers import TrackingLaw, guard_message
 from heli_ft_control.control.observer import DisturbanceObserver
+from heli_ft_control.control.plugins import load_controller, load_observer
 from heli_ft_control.control.reference import Reference
+from heli_ft_control.metrics import tracking_metrics
+from heli_ft_control.records import RunResult, VehicleState
+from heli_ft_control.sim import kernel
 
-
-@dataclass
-class RunResult:
-    mode: str
-    seed: int
-    t: NDArray[np.float64]
-    position: NDArray[np.float64]
-    reference: NDArray[np.float64]
-    velocity: NDArray[np.float64]
-    euler: NDArray[np.float64]
-    omega: NDArray[np.float64]
-    command: NDArray[np.float64]            # u_k applied over [t_k, t_k+1]; last row = u_{N-1}
-    estimate_force: NDArray[np.float64]
-    truth_force: NDArray[np.float64]
-    estimate_moment: NDArray[np.float64]
-    truth_moment: NDArray[np.float64]
-    diverged: Diverged | None = None
-    metrics: dict = field(default_factory=dict)
-
-    @property
-    def status(self) -> str:
-        return "ok" if self.diverged is None else f"diverged at t = {self.diverged.time:.3f} s ({self.diverged.reason})"
+PATHS = ("auto", "compiled", "python")
 
 
 class Components:
-    """Plant, reference, observer and controller of one run, built from a RunConfig."""
+    """Plant, reference, observer and controller of one run, built and reset from a RunConfig."""
 
-    def __init__(self, cfg: RunConfig, mode: str | None = None) -> None:
+    def __init__(self, cfg: RunConfig, mode: str | None = None, observer: str = "hosmdo") -> None:
         cfg = cfg if mode is None else cfg.with_mode(mode)
         self.cfg = cfg
+        dt = cfg.control_period
         self.plant = Plant(cfg.plant, cfg.seed, cfg.duration)
         self.reference = Reference(cfg.reference)
-        self.observer = DisturbanceObserver(cfg.model, cfg.observer)
-        self.controller = TrackingController(cfg.model, cfg.controller)
+        self.observer = load_observer(observer)
+        self.observer.reset(cfg.model, cfg.observer, dt)
+        self.controller = load_controller(cfg.controller.mode)
+        self.controller.reset(cfg.model, cfg.controller, dt)
+
+    @property
+    def compiled(self) -> bool:
+        """True when the whole loop can run compiled (built-in law and observer)."""
+        return isinstance(self.controller, TrackingLaw) and type(self.observer) is DisturbanceObserver
 
 
-def run(cfg: RunConfig, mode: str | None = None, record: bool = True) -> RunResult:
-    """One closed-loop run; stops early (result.diverged set) when a guard fires."""
-    c = Components(cfg, mode)
-    c.plant.track_truth = record
+def run(cfg: RunConfig, mode: str | None = None, record: bool = True, path: str = "auto",
+        observer: str = "hosmdo") -> RunResult:
+    """One closed-loop run; stops early (result.diverged set) when a guard fires.
+
+    ``mode``: a registered controller name or "pkg.module:Class" (default: the config's).
+    ``path``: "auto" (compiled for built-in laws), "compiled" or "python"."""
+    if path not in PATHS:
+        raise ValueError(f"path must be one of {PATHS}, got {path!r}")
+    c = Components(cfg, mode, observer)
+    if path == "compiled" and not c.compiled:
+        raise ValueError(f"controller {c.cfg.controller.mode!r} with observer {observer!r} has no compiled path")
+    if path == "python" or not c.compiled:
+        return _run_python(c, record)
+    return _run_compiled(c, record)
+
+
+def _result(c: Components, rows: dict, diverged: Diverged | None) -> RunResult:
+    res = RunResult(mode=c.cfg.controller.mode, seed=c.cfg.seed, t=rows["t"], position=rows["P"],
+                    reference=rows["Pd"], velocity=rows["V"], euler=rows["E"], omega=rows["W"], command=rows["U"],
+                    estimate_force=rows["zF"], truth_force=rows["dF"], estimate_moment=rows["zM"],
+                    truth_moment=rows["dM"], diverged=diverged)
+    res.metrics = tracking_metrics(res.t, res.position, res.reference)
+    return res
+
+
+_WIDTH = {"t": 0, "P": 3, "Pd": 3, "V": 3, "E": 3, "W": 3, "U": 4, "zF": 3, "dF": 3, "zM": 3, "dM": 3}
+
+
+def _run_compiled(c: Components, record: bool) -> RunResult:
+    cfg = c.cfg
+    n = cfg.steps
+    rows_of = {k: (n + 1 if (record or k in ("t", "P", "Pd")) else 1) for k in _WIDTH}
+    out = {k: np.zeros((rows_of[k], w)) if w else np.zeros(rows_of[k]) for k, w in _WIDTH.items()}
+    law = c.controller
+    plant = c.plant
+    final = np.zeros_like(plant.s)
+    samples, commands, who, code, value, t_end = kernel.closed_loop(
+        plant.data, cfg.model.airframe, law.params, c.observer.gains, c.reference.config.as_array(),
+        float(cfg.control_period), n, plant.substeps(cfg.control_period), bool(record), tuple(out.values()), final)
+    diverged = None
+    if who == kernel.CONTROLLER_GUARD:
+        diverged = Diverged(t_end, guard_message(code, value, final[6:9], cfg.controller.thrust_min))
+    elif who == kernel.PLANT_GUARD:
+        diverged = Diverged(t_end, guard_reason(code, final))
+    rows = {}
+    for k, arr in out.items():
+        if record or k in ("t", "P", "Pd"):
+            rows[k] = arr[:commands] if k == "U" else arr[:samples]
+        else:
+            rows[k] = np.zeros((0, _WIDTH[k]))
+    return _result(c, rows, diverged)
+
+
+def _run_python(c: Components, record: bool) -> RunResult:
     cfg = c.cfg
     dt = cfg.control_period
     n = cfg.steps
-    rows: dict[str, list] = {k: [] for k in ("t", "P", "Pd", "V", "E", "W", "U", "zF", "dF", "zM", "dM")}
+    plant, controller = c.plant, c.controller
+    plant.track_truth = record
+    rows: dict[str, list] = {k: [] for k in _WIDTH}
     u_prev = np.zeros(4)
     diverged = None
     for k in range(n + 1):
         t = k * dt
-        s = c.plant.state_arrays()
+        state = VehicleState.from_array(plant.s)
         ref = c.reference.sample(t)
-        est = c.observer.update(s["velocity"], s["euler"], s["angular_velocity"], u_prev, dt)
+        est = c.observer.update(state, u_prev)
         rows["t"].append(t)
-        rows["P"].append(s["position"])
+        rows["P"].append(state.position)
         rows["Pd"].append(ref.pos[0])
         if record:
-            truth = c.plant.truth()
-            rows["V"].append(s["velocity"])
-            rows["E"].append(s["euler"])
-            rows["W"].append(s["angular_velocity"])
+            truth = plant.truth()
+            rows["V"].append(state.velocity)
+            rows["E"].append(state.euler)
+            rows["W"].append(state.omega)
             rows["zF"].append(est.force)
             rows["dF"].append(truth["force"])
             rows["zM"].append(est.moment)
@@ -87,24 +131,17 @@ def run(cfg: RunConfig, mode: str | None = None, record: bool = True) -> RunResu
         if k == n:
             break
         try:
-            out = c.controller.compute(t, s["position"], s["velocity"], s["euler"], s["angular_velocity"],
-                                       ref, est, dt)
+            u = np.asarray(controller.compute(t, state, ref, est if controller.uses_estimate else None), dtype=float)
+            if u.shape != (4,):
+                raise ValueError(f"controller {cfg.controller.mode!r} returned a command of shape {u.shape}, "
+                                 "expected [col, lon, lat, ped]")
             if record:
-                rows["U"].append(out.command)
-            c.plant.step(out.command, dt)
+                rows["U"].append(u)
+            plant.step(u, dt)
         except Diverged as exc:
             diverged = exc
             break
-        u_prev = out.command
-
-    def arr(key, width):
-        return np.array(rows[key]) if rows[key] else np.zeros((0, width))
-
-    res = RunResult(
-        mode=cfg.controller.mode, seed=cfg.seed, t=np.array(rows["t"]), position=arr("P", 3),
-        reference=arr("Pd", 3), velocity=arr("V", 3), euler=arr("E", 3), omega=arr("W", 3),
-        command=arr("U", 4), estimate_force=arr("zF", 3), truth_force=arr("dF", 3),
-        estimate_moment=arr("zM", 3), truth_moment=arr("dM", 3), diverged=diverged,
-    )
-    res.metrics = tracking_metrics(res.t, res.position, res.reference)
-    return res
+        u_prev = u
+    arrays = {k: (np.array(v, dtype=float) if v else np.zeros((0, _WIDTH[k])) if _WIDTH[k] else np.zeros(0))
+              for k, v in rows.items()}
+    return _result(c, arrays, diverged)

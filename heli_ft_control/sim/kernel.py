@@ -1,0 +1,81 @@
+"""The compiled closed loop of the built-in laws: the same kernels, in the same order, as
+the ROS graph and the Python loop of ``closed_loop`` (docs/MODEL.md, "Fast core").
+
+Step k (t_k = k T_c):
+  reference ref_k; observer estimate_k from state_k and u_{k-1};
+  controller u_k from state_k, ref_k, estimate_k; plant integrates [t_k, t_k+1] with u_k.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from heli_sim.jit import kernel
+from heli_sim.plant import N_STATE, N_TRUTH, OK, disturbance_truth, guard, rk4_step
+
+from heli_ft_control.control.controllers import N_DIAG, control_step
+from heli_ft_control.control.observer import observer_step
+from heli_ft_control.control.reference import reference_sample
+
+# who ended a run early
+FINISHED, CONTROLLER_GUARD, PLANT_GUARD = 0, 1, 2
+
+
+@kernel
+def closed_loop(plant, air, law, obs_gains, ref_params, dt, n_steps, substeps, record, out, final):
+    """Run n_steps control periods. ``out`` is a tuple of arrays with n_steps + 1 rows:
+    t, P, P_d, V, Theta, omega, u, zF, dF, zM, dM (the last eight only written if record);
+    ``final`` (16) receives the plant state at the end.
+
+    Returns (samples written, commands written, who ended the run, guard code, guard value,
+    time of the end)."""
+    t_out, P_out, Pd_out, V_out, E_out, W_out, U_out, zF_out, dF_out, zM_out, dM_out = out
+    s = np.zeros(N_STATE)
+    work = np.zeros((5, N_STATE))
+    t_plant = 0.0
+    thrust = np.array([air.m * air.g, 0.0])
+    z = np.zeros((4, 6))
+    prev = np.zeros(9)
+    started = False
+    u_prev = np.zeros(4)
+    u = np.zeros(4)
+    ref = np.zeros((5, 3))
+    yaw_ref = np.zeros(3)
+    est = np.zeros((6, 3))
+    diag = np.zeros(N_DIAG)
+    truth = np.zeros(N_TRUTH)
+    for k in range(n_steps + 1):
+        t = k * dt
+        reference_sample(t, ref_params, ref)
+        started = observer_step(z, obs_gains, prev, started, s[3:6], s[6:9], s[9:12], u_prev, dt, air)
+        for i in range(3):
+            for j in range(3):
+                est[j, i] = z[1 + j, i]
+                est[3 + j, i] = z[1 + j, 3 + i]
+        t_out[k] = t
+        P_out[k] = s[0:3]
+        Pd_out[k] = ref[0]
+        if record:
+            if k == 0:
+                disturbance_truth(s, u_prev, t_plant, plant, truth, work[0])
+            V_out[k], E_out[k], W_out[k] = s[3:6], s[6:9], s[9:12]
+            zF_out[k], zM_out[k] = est[0], est[3]
+            dF_out[k], dM_out[k] = truth[0:3], truth[3:6]
+        if k == n_steps:
+            final[:] = s
+            return k + 1, k, FINISHED, 0, 0.0, t
+        code, value = control_step(air, law, t, s[0:3], s[3:6], s[6:9], s[9:12], ref, yaw_ref, est, thrust, dt,
+                                   u, diag)
+        if code != OK:
+            final[:] = s
+            return k + 1, k, CONTROLLER_GUARD, code, value, t
+        if record:
+            U_out[k] = u
+        t_plant = rk4_step(s, u, t_plant, substeps, plant, work)
+        code = guard(s, plant)
+        if code != OK:
+            final[:] = s
+            return k + 1, k + 1, PLANT_GUARD, code, 0.0, t_plant
+        if record:
+            disturbance_truth(s, u, t_plant, plant, truth, work[0])
+        u_prev[:] = u
+    return 0, 0, FINISHED, 0, 0.0, 0.0

@@ -1,0 +1,70 @@
+"""The one compile decorator of the fast core, and the folder its compiled code is cached in.
+
+Every kernel of the plant, the observer, the laws, the reference and the closed loop is
+written as plain scalar Python decorated with :func:`kernel` (``numba.njit(cache=True)``);
+docs/MODEL.md, section "Fast core", says why numba and not numpy over a batch of seeds.
+
+Cache (docs/MODEL.md, "Fast core"): numba's own cache checks only the source file of each
+function, not the files of the kernels it calls, so a change to, say, the plant derivative
+would leave a cached closed loop stale. The cache folder is therefore keyed by a hash of
+the source of every kernel module and the numba version:
+``$HELI_KERNEL_CACHE`` (default ``$XDG_CACHE_HOME/heli_ft_control``, else
+``~/.cache/heli_ft_control``) ``/numba-<hash>``. This module sets ``NUMBA_CACHE_DIR`` to it
+before numba is imported, so worker processes inherit it. ``python -m heli_ft_control.sim.warm``
+compiles everything once, so that neither a node nor a first ``simulate`` pays for
+compilation.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+_PACKAGE_ROOT = Path(__file__).resolve().parent.parent
+# every module that defines kernels, relative to the folder holding heli_sim/
+KERNEL_MODULES = (
+    "heli_sim/jit.py", "heli_sim/kinematics.py", "heli_sim/model.py", "heli_sim/wind.py", "heli_sim/plant.py",
+    "heli_ft_control/control/reference.py", "heli_ft_control/control/observer.py",
+    "heli_ft_control/control/controllers.py", "heli_ft_control/sim/kernel.py",
+)
+
+
+def _source_hash() -> str:
+    h = hashlib.sha256()
+    for rel in KERNEL_MODULES:
+        path = _PACKAGE_ROOT / rel
+        h.update(rel.encode())
+        h.update(path.read_bytes() if path.is_file() else b"")
+    try:
+        from importlib.metadata import version
+        h.update(version("numba").encode())
+    except Exception:  # noqa: BLE001 - metadata missing: the source hash alone
+        pass
+    return h.hexdigest()[:16]
+
+
+def cache_dir() -> Path:
+    """The folder compiled kernels of this source tree are cached in."""
+    base = os.environ.get("HELI_KERNEL_CACHE")
+    if not base:
+        xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+        base = str(Path(xdg) / "heli_ft_control")
+    return Path(base) / f"numba-{_source_hash()}"
+
+
+CACHE_DIR = cache_dir()
+try:
+    CACHE_DIR.mkdir(parents=True, exist_ok=True)
+    os.environ["NUMBA_CACHE_DIR"] = str(CACHE_DIR)
+except OSError:                 # read-only home: numba compiles in memory, every process
+    pass
+
+import numba  # noqa: E402  (after NUMBA_CACHE_DIR is set)
+
+if os.environ.get("NUMBA_CACHE_DIR") == str(CACHE_DIR):
+    numba.config.CACHE_DIR = str(CACHE_DIR)
+
+
+def kernel(fn):
+    """Compile ``fn`` with numba (nopython, cached, IEEE arithmetic: no fastmath)."""
+    return numba.njit(cache=True, nogil=True)(fn)

@@ -65,6 +65,13 @@ if os.environ.get("NUMBA_CACHE_DIR") == str(CACHE_DIR):
     numba.config.CACHE_DIR = str(CACHE_DIR)
 
 
-def kernel(fn):
-    """Compile ``fn`` with numba (nopython, cached, IEEE arithmetic: no fastmath)."""
-    return numba.njit(cache=True, nogil=True)(fn)
+def kernel(fn=None, *, inline: bool = False):
+    """Compile ``fn`` with numba: nopython, cached, IEEE arithmetic (no fastmath), numpy's
+    error model (a division by zero gives inf/nan, which the guards catch, instead of a
+    per-division check). ``inline=True`` for the small helpers: inlined into their callers."""
+    options = dict(cache=True, nogil=True, error_model="numpy")
+    if inline:
+        options["inline"] = "always"
+    if fn is None:
+        return lambda f: numba.njit(**options)(f)
+    return numba.njit(**options)(fn)

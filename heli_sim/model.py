@@ -71,7 +71,7 @@ class HeliModel:
                                                       float(self.Z_col), **values))
 
 
-@kernel
+@kernel(inline=True)
 def translational_accel(air, R, V, collective):
     """Nominal earth acceleration g e3 + R e3 (-g + Z_w w + Z_col d_col), w = (R^T V)_z [m/s^2]."""
     Re3 = (R[0][2], R[1][2], R[2][2])
@@ -80,7 +80,7 @@ def translational_accel(air, R, V, collective):
     return (Re3[0] * thrust, Re3[1] * thrust, air.g + Re3[2] * thrust)
 
 
-@kernel
+@kernel(inline=True)
 def angular_accel(air, omega, u):
     """Nominal body angular acceleration -J^-1 (w x J w) + A w + B u, u = [col, lon, lat, ped] [rad/s^2]."""
     gy = gyroscopic(air.J, air.Jinv, omega)

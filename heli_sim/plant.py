@@ -58,7 +58,7 @@ def seeded_generators(seed: int) -> tuple[np.random.Generator, np.random.Generat
 
 
 # ---------------------------------------------------------------------- kernels
-@kernel
+@kernel(inline=True)
 def lumped_disturbance(p, i, s):
     """Row i of Delta [V; Theta; omega] + B_wind (d_c + d_r): dF (i < 3, earth) or dM (body)."""
     acc = 0.0
@@ -67,7 +67,7 @@ def lumped_disturbance(p, i, s):
     return acc + p.B_wind[i, 0] * (p.wind_mean[0] + s[14]) + p.B_wind[i, 1] * (p.wind_mean[1] + s[15])
 
 
-@kernel
+@kernel(inline=True)
 def derivative(s, u, qw, p, ds):
     """ds/dt (into ds) for state s, command u = [col, lon, lat, ped] held, wind noise qw."""
     V = (s[3], s[4], s[5])

@@ -33,7 +33,7 @@ class WindConfig:
         return self.sigma * self.rho * self.tau_c * (1.0 - a) / math.sqrt(1.0 - a * a)
 
 
-@kernel
+@kernel(inline=True)
 def held_noise(q, noise_period, t):
     """q_w held at time t [m/s]: row floor(t / T_n) of q (robust to rounding; the last row after the end)."""
     i = int(math.floor(t / noise_period + 1e-9))

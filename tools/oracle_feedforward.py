@@ -15,6 +15,7 @@ import numpy as np
 from heli_ft_control.sim.closed_loop import Components
 from heli_ft_control.config import load_run_config
 from heli_ft_control.control.observer import DisturbanceEstimateValue
+from heli_ft_control.records import VehicleState
 from heli_sim.errors import Diverged
 
 FIELDS = ("force", "force_rate", "force_accel", "moment", "moment_rate", "moment_accel")
@@ -27,13 +28,12 @@ def run_oracle(seed: int, fed: tuple[str, ...], duration: float = 30.0) -> str:
     zero = np.zeros(3)
     for k in range(cfg.steps):
         t = k * dt
-        s = c.plant.state_arrays()
+        state = VehicleState.from_array(c.plant.s)
         ref = c.reference.sample(t)
         truth = c.plant.truth()
         est = DisturbanceEstimateValue(*[truth[f] if f in fed else zero for f in FIELDS])
         try:
-            out = c.controller.compute(t, s["position"], s["velocity"], s["euler"], s["angular_velocity"], ref, est, dt)
-            c.plant.step(out.command, dt)
+            c.plant.step(c.controller.compute(t, state, ref, est), dt)
         except Diverged as exc:
             return f"diverged at t = {exc.time:.3f} s ({exc.reason})"
     return "ok"

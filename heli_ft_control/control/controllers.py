@@ -84,12 +84,12 @@ class ControllerConfig:
 
 
 # ---------------------------------------------------------------------- the laws
-@kernel
+@kernel(inline=True)
 def clip(x, lim):
     return min(lim, max(-lim, x))
 
 
-@kernel
+@kernel(inline=True)
 def ft_position(e1, e2, e3b, e4b, beta, r):
     """FT chain of one axis, eqs. (26), (31), (36), (40): v and the virtual errors xi2..xi4."""
     b1, b2, b3, b4 = beta[0], beta[1], beta[2], beta[3]
@@ -102,7 +102,7 @@ def ft_position(e1, e2, e3b, e4b, beta, r):
     return -b4 * spow(xi4, r[4]), xi2, xi3, xi4
 
 
-@kernel
+@kernel(inline=True)
 def bs_position(e1, e2, e3, e4, k):
     """Backstepping of one axis: v = -k4 xi4 and xi2..xi4."""
     xi2 = e2 + k[0] * e1
@@ -111,14 +111,14 @@ def bs_position(e1, e2, e3, e4, k):
     return -k[3] * xi4, xi2, xi3, xi4
 
 
-@kernel
+@kernel(inline=True)
 def ft_yaw(e1, e2, f_psi, z_psi, beta, r):
     """FT yaw law: u_psi and xi2 of the yaw chain (z_psi: fed-forward yaw disturbance)."""
     xi2 = spow(e2, 1 / r[1]) - spow(-beta[0] * spow(e1, r[1]), 1 / r[1])
     return -beta[1] * spow(xi2, r[2]) - f_psi - z_psi, xi2
 
 
-@kernel
+@kernel(inline=True)
 def bs_yaw(e1, e2, f_psi, k):
     """Backstepping yaw law: u_psi and xi2."""
     xi2 = e2 + k[0] * e1

@@ -47,16 +47,18 @@ def measure(seeds: int, jobs: int, repeat: int) -> dict:
     out: dict = {"single": {}}
     for mode in MODES:
         run(cfg, mode, record=False)          # warm-up (loads the kernel cache)
-        walls = []
+        walls, cpus = [], []
         for _ in range(repeat):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = run(cfg, mode, record=False)
             walls.append(time.perf_counter() - t0)
-        out["single"][mode] = {"wall": min(walls), "sim": float(res.t[-1]), "status": res.status}
+            cpus.append(time.process_time() - c0)
+        out["single"][mode] = {"wall": min(walls), "cpu": min(cpus), "sim": float(res.t[-1]), "status": res.status}
     if seeds:
         t0 = time.perf_counter()
         rows = many(cfg, list(range(seeds)), list(MODES), jobs)
-        out["campaign"] = {"seeds": seeds, "runs": len(rows), "wall": time.perf_counter() - t0, "jobs": jobs}
+        out["campaign"] = {"seeds": seeds, "runs": len(rows), "wall": time.perf_counter() - t0, "jobs": jobs,
+                           "cpu": sum(getattr(r, "cpu_time", 0.0) for r in rows)}
     return out
 
 
@@ -128,12 +130,15 @@ def report(label: str, m: dict, start: dict, seeds: int) -> None:
     print(f"== {label}")
     for mode, r in m["single"].items():
         print(f"  {mode:<6} one 30 s run: {r['wall']:.3f} s wall = {r['sim'] / r['wall']:.0f}x real time"
-              f"  [{r['status']}]")
+              f" (CPU {r.get('cpu', float('nan')):.3f} s)  [{r['status']}]")
     c = m.get("campaign")
     if c:
         if c["seeds"] == seeds:
             print(f"  campaign {c['seeds']} seeds x 3 controllers = {c['runs']} runs, {c['jobs']} jobs: "
                   f"{c['wall']:.1f} s wall")
+            if c.get("cpu"):
+                print(f"    (CPU of the runs {c['cpu']:.1f} s; / {c['jobs']} jobs = {c['cpu'] / c['jobs']:.1f} s, "
+                      "the wall time to expect with the cores to ourselves)")
         else:
             print(f"  campaign {c['seeds']} seeds x 3 controllers, {c['jobs']} jobs: {c['wall']:.1f} s wall; "
                   f"EXTRAPOLATED to {seeds} seeds: {c['wall'] * seeds / c['seeds']:.0f} s")

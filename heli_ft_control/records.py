@@ -72,6 +72,7 @@ class RunSummary:
     metrics: Metrics
     sim_time: float                     # simulated seconds actually flown [s]
     wall_time: float                    # [s]
+    cpu_time: float = 0.0               # CPU time of the run's process [s]
     diverged_time: float | None = None  # [s]
     diverged_reason: str | None = None
     result: RunResult | None = None     # only with keep_trajectories

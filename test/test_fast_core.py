@@ -146,3 +146,22 @@ def test_campaign_returns_metrics_and_divergence_without_trajectories(repo):
     assert kept[0].as_dict()["diverged"] is None
     with pytest.raises(ValueError, match="jobs"):
         campaign.run(lit, [0], ["ft"], jobs=0)
+
+
+def test_simulate_seeds_with_jobs_writes_every_run_and_shows_progress_when_asked(repo, tmp_path):
+    out = tmp_path / "mc.json"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(repo), os.environ.get("PYTHONPATH", "")]))
+    res = subprocess.run([sys.executable, "-m", "heli_ft_control.cli.simulate", "--controller", "all", "--seeds", "2:5",
+                          "--jobs", "2", "--duration", "1", "--json", str(out), "--progress", "always"],
+                         env=env, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert "9/9" in res.stderr and "runs" in res.stderr            # the progress bar, on stderr
+    assert "over 3 seeds where no controller diverged" in res.stdout
+    doc = json.loads(out.read_text())
+    assert [(r["seed"], r["controller"]) for r in doc["runs"]] == [(s, m) for s in (2, 3, 4) for m in ("ft_do", "ft", "bs")]
+    cfg = replace(load_run_config(repo / "config" / "scenario.yaml"), duration=1.0)
+    for r in doc["runs"][:3]:
+        assert r["metrics"] == run(cfg.with_seed(r["seed"]), r["controller"], record=False).metrics
+    quiet = subprocess.run([sys.executable, "-m", "heli_ft_control.cli.simulate", "--controller", "ft", "--seeds", "0:2",
+                            "--duration", "1"], env=env, capture_output=True, text=True, timeout=300)
+    assert quiet.returncode == 0 and "runs" not in quiet.stderr    # stderr is not a terminal: no bar

@@ -20,12 +20,12 @@ from heli_ft_control.sim.closed_loop import run as run_one
 
 def _task(task: tuple[RunConfig, int, str, bool]) -> RunSummary:
     cfg, seed, controller, keep = task
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = run_one(cfg.with_seed(seed), controller, record=keep)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     d = res.diverged
     return RunSummary(seed=int(seed), controller=controller, config=cfg.source, metrics=res.metrics,
-                      sim_time=float(res.t[-1]) if len(res.t) else 0.0, wall_time=wall,
+                      sim_time=float(res.t[-1]) if len(res.t) else 0.0, wall_time=wall, cpu_time=cpu,
                       diverged_time=None if d is None else float(d.time),
                       diverged_reason=None if d is None else d.reason, result=res if keep else None)
 

@@ -184,7 +184,8 @@ def main() -> int:
         report(f"previous implementation ({args.old_commit}; single runs best of 1)", old, start_old, args.seeds)
         print("== speed-up (previous / this tree)")
         for mode in MODES:
-            print(f"  {mode:<6} one run: {old['single'][mode]['wall'] / new['single'][mode]['wall']:.0f}x")
+            o, n = old["single"][mode], new["single"][mode]
+            print(f"  {mode:<6} one run: {o['wall'] / n['wall']:.0f}x wall, {o['cpu'] / n['cpu']:.0f}x CPU")
         if "campaign" in new and "campaign" in old:
             per_old = old["campaign"]["wall"] / old["campaign"]["seeds"]
             per_new = new["campaign"]["wall"] / new["campaign"]["seeds"]

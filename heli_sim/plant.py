@@ -59,12 +59,12 @@ def seeded_generators(seed: int) -> tuple[np.random.Generator, np.random.Generat
 
 # ---------------------------------------------------------------------- kernels
 @kernel(inline=True)
-def lumped_disturbance(p, i, s):
-    """Row i of Delta [V; Theta; omega] + B_wind (d_c + d_r): dF (i < 3, earth) or dM (body)."""
+def lumped_disturbance(delta, B_wind, i, s, d_w):
+    """Row i of Delta [V; Theta; omega] + B_wind d_w: dF (i < 3, earth) or dM (body); d_w = d_c + d_r."""
     acc = 0.0
     for j in range(9):
-        acc += p.delta[i, j] * s[3 + j]
-    return acc + p.B_wind[i, 0] * (p.wind_mean[0] + s[14]) + p.B_wind[i, 1] * (p.wind_mean[1] + s[15])
+        acc += delta[i, j] * s[3 + j]
+    return acc + B_wind[i, 0] * d_w[0] + B_wind[i, 1] * d_w[1]
 
 
 @kernel(inline=True)
@@ -77,14 +77,19 @@ def derivative(s, u, qw, p, ds):
         f_lon, f_lat = s[12], s[13]
     else:
         f_lon, f_lat = u[1], u[2]
+    # the lumped disturbances first, into the dV and domega slots (reading s before ds is written)
+    delta, B_wind, d_w = p.delta, p.B_wind, (p.wind_mean[0] + s[14], p.wind_mean[1] + s[15])
+    for i in range(3):
+        ds[3 + i] = lumped_disturbance(delta, B_wind, i, s, d_w)
+        ds[9 + i] = lumped_disturbance(delta, B_wind, 3 + i, s, d_w)
     a = translational_accel(p.air, rotation(phi, theta, psi), V, u[0])
     dTheta = euler_rates(phi, theta, omega[0], omega[1], omega[2])
     dw = angular_accel(p.air, omega, (u[0], f_lon, f_lat, u[3]))
     for i in range(3):
         ds[i] = V[i]
-        ds[3 + i] = a[i] + lumped_disturbance(p, i, s)
+        ds[3 + i] = a[i] + ds[3 + i]
         ds[6 + i] = dTheta[i]
-        ds[9 + i] = dw[i] + lumped_disturbance(p, 3 + i, s)
+        ds[9 + i] = dw[i] + ds[9 + i]
     if p.servo_lag > 0.0:
         ds[12] = -omega[1] + (u[1] - f_lon) * (1.0 / p.servo_lag)
         ds[13] = -omega[0] + (u[2] - f_lat) * (1.0 / p.servo_lag)
@@ -154,7 +159,7 @@ def disturbance_truth(s, u, t, p, out, ds):
         for j in range(9):
             rate += p.delta[i, j] * ds[3 + j]
         rate += p.B_wind[i, 0] * ds[14] + p.B_wind[i, 1] * ds[15]
-        d = lumped_disturbance(p, i, s)
+        d = lumped_disturbance(p.delta, p.B_wind, i, s, (p.wind_mean[0] + s[14], p.wind_mean[1] + s[15]))
         if i >= 3 and lag:
             r = i - 3
             d += B[r, 1] * (s[12] - u[1]) + B[r, 2] * (s[13] - u[2])

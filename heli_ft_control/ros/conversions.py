@@ -1,11 +1,192 @@
-"""The only place that knows the heli_msgs layouts: messages (or their raw-decoded dicts) <-> core values."""
+"""The only place that knows the heli_msgs layouts: messages (or their raw CDR bytes) <-> core values.
+
+The nodes' per-step path works on raw CDR (docs/GRAPH.md, "Speed of the graph"):
+:class:`CdrEncoder` packs a message into the exact bytes rclpy's serializer would produce
+(one precompiled ``struct`` per type, published with ``Publisher.publish(bytes)``), and
+:class:`CdrReader` unpacks the stamp and the fixed tail of a raw message in one call. The
+message-object functions further down are for tools and plugins that use rclpy messages.
+"""
 from __future__ import annotations
+
+import math
+import struct
 
 import numpy as np
 from heli_msgs.msg import ActuatorCommand, ControllerDiagnostics, DisturbanceEstimate, HeliState, TrajectoryReference
 
 from heli_ft_control.control.observer import DisturbanceEstimateValue
 from heli_ft_control.control.reference import ReferenceSample
+from heli_ft_control.stamps import NS_PER_S
+
+_ENCAPSULATION_LE = b"\x00\x01\x00\x00"       # CDR, little endian, no options
+
+
+def _layout(ros_type: str, strings: dict[str, str]) -> tuple[str, list, list[int]]:
+    """(struct format after the 4-byte encapsulation, plan, offsets of the padding bytes) of a
+    flat type in little-endian CDR.
+
+    Alignment is relative to the payload (after the encapsulation), as in Fast CDR. String
+    fields take the fixed value given in ``strings`` (their length fixes the layout)."""
+    from heli_ft_control.bag.cdr import plan_for
+    from heli_ft_control.bag.msgdefs import full_msgdef
+    plan = plan_for(full_msgdef(ros_type))
+    if plan is None:
+        raise ValueError(f"{ros_type} is not a flat message")
+    fmt, pos, padding = [], 0, []
+    for name, kind, f, size, count in plan:
+        align = 4 if kind in ("time", "string") else size
+        pad = (-pos) % align
+        if pad:
+            fmt.append(f"{pad}x")
+            padding.extend(range(4 + pos, 4 + pos + pad))
+        pos += pad
+        if kind == "time":
+            fmt.append("iI")
+            pos += 8
+        elif kind == "string":
+            n = len(strings[name].encode()) + 1
+            fmt.append(f"I{n}s")
+            pos += 4 + n
+        else:
+            fmt.append(f"{count}{f}")
+            pos += size * count
+    return "".join(fmt), plan, padding
+
+
+class CdrEncoder:
+    """Packs one flat message type into CDR bytes, identical to rclpy's serialization.
+
+    ``encode(stamp_ns, *values)``: the header's stamp, then every field after the header in
+    message order (arrays flattened); each string field after the header takes two values
+    (length + 1, bytes with the NUL), which must match the ``strings`` the encoder was made
+    with (e.g. an empty ``guard_reason``: ``1, b"\0"``). Padding bytes are zero; rclpy's
+    serializer leaves them as they happened to be in memory, so only they may differ."""
+
+    def __init__(self, ros_type: str, frame_id: str = "", strings: dict[str, str] | None = None) -> None:
+        strings = dict(strings or {})
+        strings["header.frame_id"] = frame_id
+        fmt, plan, self.padding = _layout(ros_type, strings)
+        self.has_header = len(plan) > 1 and plan[1][0] == "header.frame_id"
+        self._st = struct.Struct("<4s" + fmt)
+        fid = frame_id.encode() + b"\0"
+        self._fid = (len(fid), fid)
+        self.size = self._st.size
+
+    def encode(self, stamp_ns: int, *values) -> bytes:
+        sec, nsec = divmod(stamp_ns, NS_PER_S)
+        if self.has_header:
+            return self._st.pack(_ENCAPSULATION_LE, sec, nsec, *self._fid, *values)
+        return self._st.pack(_ENCAPSULATION_LE, sec, nsec, *values)
+
+
+class CdrReader:
+    """Unpacks a raw flat message: ``read(raw) -> (stamp_ns, values)``, values being every
+    field after the header in message order (arrays flattened, strings as bytes). Any
+    header frame_id length and either byte order are read."""
+
+    def __init__(self, ros_type: str) -> None:
+        from heli_ft_control.bag.cdr import plan_for
+        from heli_ft_control.bag.msgdefs import full_msgdef
+        plan = plan_for(full_msgdef(ros_type))
+        if plan is None or len(plan) < 2 or plan[1][0] != "header.frame_id" or any(
+                k not in ("prim", "array") for _, k, _, _, _ in plan[2:]):
+            raise ValueError(f"{ros_type}: not a header followed by fixed-size fields")
+        self.plan = plan[2:]
+        self._tails: dict[tuple[bool, int], struct.Struct] = {}
+
+    def _tail(self, little: bool, phase: int) -> struct.Struct:
+        fmt, pos = ["<" if little else ">"], phase
+        for _, _, f, size, count in self.plan:
+            pad = (-pos) % size
+            if pad:
+                fmt.append(f"{pad}x")
+            fmt.append(f"{count}{f}")
+            pos += pad + size * count
+        st = self._tails[(little, phase)] = struct.Struct("".join(fmt))
+        return st
+
+    def read(self, raw: bytes) -> tuple[int, tuple]:
+        little = raw[1] == 1
+        sec, nsec, n = struct.unpack_from("<iII" if little else ">iII", raw, 4)
+        pos = 16 + n
+        key = (little, (pos - 4) % 8)
+        st = self._tails.get(key) or self._tail(*key)
+        return sec * NS_PER_S + nsec, st.unpack_from(raw, pos)
+
+
+def check_values(values, limit: float) -> str | None:
+    """None if every value is finite and |value| <= limit, else why not (for the rejection log)."""
+    total = sum(values)                      # NaN or Inf anywhere makes the sum non-finite
+    if total - total == 0.0 and max(values) <= limit and min(values) >= -limit:
+        return None
+    if not all(math.isfinite(v) for v in values):
+        return "not finite"
+    return f"a value beyond {limit:g} (out of range)"
+
+
+# ---------------------------------------------------------------- per-step raw CDR of each type
+# HeliState tail: step, position[3], velocity[3], euler[3], angular_velocity[3], flapping[2],
+# rejected_commands, late_commands. Checked inputs: position .. angular_velocity.
+STATE_CHECKED = slice(1, 13)
+# TrajectoryReference tail: position, velocity, acceleration, jerk, snap ([3] each), yaw, yaw_rate,
+# yaw_acceleration: all checked.
+# DisturbanceEstimate tail: force, force_rate, force_accel, moment, moment_rate, moment_accel ([3]
+# each), wind[2], rejected_inputs. Checked inputs: the 18 estimates.
+ESTIMATE_CHECKED = slice(0, 18)
+_NO_WIND = (0.0, 0.0)
+
+
+def state_arrays_from_values(vals: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(position, velocity, euler, angular_velocity) of a HeliState tail, each its own array."""
+    a = np.array(vals[1:13])
+    return a[0:3], a[3:6], a[6:9], a[9:12]
+
+
+def reference_from_values(vals: tuple, t: float) -> ReferenceSample:
+    return ReferenceSample(t=t, pos=np.array(vals[0:15]).reshape(5, 3), yaw=vals[15], yaw_rate=vals[16],
+                           yaw_accel=vals[17])
+
+
+def estimate_from_values(vals: tuple) -> DisturbanceEstimateValue:
+    a = np.array(vals[0:18])
+    return DisturbanceEstimateValue(a[0:3], a[3:6], a[6:9], a[9:12], a[12:15], a[15:18])
+
+
+def state_cdr(enc: CdrEncoder, stamp_ns: int, step: int, s: dict, rejected: int, late: int) -> bytes:
+    """HeliState from the plant's state arrays (``Plant.state_arrays()``)."""
+    vals = np.concatenate((s["position"], s["velocity"], s["euler"], s["angular_velocity"], s["flapping"]))
+    return enc.encode(stamp_ns, step, *vals.tolist(), rejected, late)
+
+
+def estimate_cdr(enc: CdrEncoder, stamp_ns: int, est, rejected: int) -> bytes:
+    """DisturbanceEstimate from a DisturbanceEstimateValue or the plant's truth dict (with wind)."""
+    if isinstance(est, dict):
+        parts = [est[k] for k in ("force", "force_rate", "force_accel", "moment", "moment_rate", "moment_accel")]
+        wind = tuple(est["wind"].tolist()) if "wind" in est else _NO_WIND
+    else:
+        parts = [est.force, est.force_rate, est.force_accel, est.moment, est.moment_rate, est.moment_accel]
+        wind = _NO_WIND
+    return enc.encode(stamp_ns, *np.concatenate(parts).tolist(), *wind, rejected)
+
+
+def reference_cdr(enc: CdrEncoder, stamp_ns: int, ref: ReferenceSample) -> bytes:
+    return enc.encode(stamp_ns, *np.asarray(ref.pos, dtype=float).ravel().tolist(), float(ref.yaw),
+                      float(ref.yaw_rate), float(ref.yaw_accel))
+
+
+def command_cdr(enc: CdrEncoder, stamp_ns: int, u) -> bytes:
+    return enc.encode(stamp_ns, *(float(v) for v in u))
+
+
+def diagnostics_cdr(enc: CdrEncoder, stamp_ns: int, mode: int, d: dict, rejected: int) -> bytes:
+    """ControllerDiagnostics of a step whose guard did not fire (empty guard_reason)."""
+    return enc.encode(stamp_ns, mode, float(d["thrust"]), float(d["thrust_rate"]), float(d["thrust_accel"]),
+                      *d["e1"], *d["e2"], *d["e3"], *d["e4"], float(d["e_yaw"]), float(d["e_yaw_rate"]),
+                      *d["xi2"], *d["xi3"], *d["xi4"], float(d["xi2_yaw"]), *d["transition_moment"],
+                      bool(d["saturated"]), False, 1, b"\0", rejected)
+
+
+# ---------------------------------------------------------------- message objects (tools, plugins)
 
 
 def state_to_msg(msg: HeliState, s: dict, step: int) -> HeliState:

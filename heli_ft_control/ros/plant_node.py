@@ -25,7 +25,8 @@ from heli_ft_control import topics
 from heli_ft_control.config import plant_config_from
 from heli_ft_control.ros.common import STOP, HeliNode, finite, run_node, running, spin_once
 from heli_ft_control.ros.qos import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
-from heli_ft_control.ros.conversions import command_from_msg, estimate_to_msg, state_to_msg
+from heli_ft_control.stamps import step_of_ns
+from heli_ft_control.ros.conversions import CdrEncoder, CdrReader, check_values, estimate_cdr, state_cdr
 
 EXIT_DIVERGED = 3
 EXIT_FAILED = 4
@@ -45,7 +46,7 @@ class PlantNode(HeliNode):
         self.state_pub = self.create_publisher(HeliState, topics.STATE, LOCKSTEP_QOS)
         self.truth_pub = self.create_publisher(DisturbanceEstimate, topics.TRUTH, LOCKSTEP_QOS)
         self.status_pub = self.create_publisher(RunStatus, topics.STATUS, LATCHED_QOS)
-        self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_SUB_QOS)
+        self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(RunStatus, topics.GUARD, self.on_guard, LATCHED_QOS)
         self.create_subscription(String, topics.READY, self.on_ready, LATCHED_QOS)
         self.ready: set[str] = set()
@@ -56,20 +57,26 @@ class PlantNode(HeliNode):
         self.late = 0
         self.k = 0
         self.wall0 = None
+        # per-step raw CDR (docs/GRAPH.md, "Speed of the graph")
+        self._dt_ns = self.dt_ns
+        self._read_cmd = CdrReader("heli_msgs/msg/ActuatorCommand")
+        self._clock_cdr = CdrEncoder("rosgraph_msgs/msg/Clock")
+        self._state_cdr = CdrEncoder("heli_msgs/msg/HeliState", "ned")
+        self._truth_cdr = CdrEncoder("heli_msgs/msg/DisturbanceEstimate", "ned")
 
     # ------------------------------------------------------------------ inputs
     def on_ready(self, msg: String) -> None:
         self.ready.add(msg.data)
 
-    def on_cmd(self, msg: ActuatorCommand) -> None:
-        u = command_from_msg(msg)
-        k = self.step_of(msg.header.stamp)
-        if not finite(u):
+    def on_cmd(self, raw: bytes) -> None:
+        stamp, u = self._read_cmd.read(raw)
+        k = step_of_ns(stamp, self._dt_ns)
+        if check_values(u, self.command_range) is not None:
             self.invalid_for.add(k)
-            self.reject(f"actuator command for step {k}: not finite {u}")
-        elif max(abs(x) for x in u) > self.command_range:
-            self.invalid_for.add(k)
-            self.reject(f"actuator command for step {k}: |u| beyond command_range = {self.command_range} rad {u}")
+            if not finite(u):
+                self.reject(f"actuator command for step {k}: not finite {u}")
+            else:
+                self.reject(f"actuator command for step {k}: |u| beyond command_range = {self.command_range} rad {u}")
         elif k >= self.k:
             self.cmds.setdefault(k, u)
 
@@ -79,20 +86,10 @@ class PlantNode(HeliNode):
 
     # ------------------------------------------------------------------ outputs
     def publish_step(self, k: int) -> None:
-        clock = Clock()
-        self.stamp_of(k, clock.clock)
-        self.clock_pub.publish(clock)
-        st = HeliState()
-        self.stamp_of(k, st.header.stamp)
-        state_to_msg(st, self.plant.state_arrays(), k)
-        st.rejected_commands = self.rejected
-        st.late_commands = self.late
-        self.state_pub.publish(st)
-        truth = DisturbanceEstimate()
-        self.stamp_of(k, truth.header.stamp)
-        estimate_to_msg(truth, self.plant.truth())
-        truth.rejected_inputs = self.rejected
-        self.truth_pub.publish(truth)
+        t_ns = k * self._dt_ns
+        self.clock_pub.publish(self._clock_cdr.encode(t_ns))
+        self.state_pub.publish(state_cdr(self._state_cdr, t_ns, k, self.plant.state_arrays(), self.rejected, self.late))
+        self.truth_pub.publish(estimate_cdr(self._truth_cdr, t_ns, self.plant.truth(), self.rejected))
 
     def publish_status(self, state: int, reason: str = "") -> None:
         msg = RunStatus()
@@ -180,8 +177,8 @@ class PlantNode(HeliNode):
                 self.k = k + 1
                 self.end_diverged(exc)
                 return
-            for old in [j for j in self.invalid_for if j <= k]:
-                self.invalid_for.discard(old)
+            if self.invalid_for:
+                self.invalid_for.difference_update([j for j in self.invalid_for if j <= k])
         self.publish_status(RunStatus.FINISHED)
         self.get_logger().info(f"finished {self.n_steps} steps ({self.n_steps * self.dt:g} s simulated) in "
                                f"{time.monotonic() - self.wall0:.2f} s wall; rejected commands {self.rejected}, "

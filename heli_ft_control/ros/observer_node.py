@@ -2,6 +2,8 @@
 
 Step k needs state_k and the command u_{k-1} applied over the last interval (matched by
 stamp); in real-time mode a missing u_{k-1} is replaced by the last command received.
+Inputs are read raw and kept as unpacked tuples until their step is processed; the
+estimate goes out as raw CDR (docs/GRAPH.md, "Speed of the graph").
 """
 from __future__ import annotations
 
@@ -13,9 +15,11 @@ from heli_msgs.msg import ActuatorCommand, DisturbanceEstimate, HeliState
 from heli_ft_control import topics
 from heli_ft_control.config import model_from, observer_config_from
 from heli_ft_control.control.observer import DisturbanceObserver
-from heli_ft_control.ros.common import HeliNode, raw_decoder, run_node
+from heli_ft_control.ros.common import INPUT_RANGE, HeliNode, run_node
 from heli_ft_control.ros.qos import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
-from heli_ft_control.ros.conversions import command_from_dict, estimate_to_msg, state_from_dict, state_values
+from heli_ft_control.ros.conversions import (STATE_CHECKED, CdrEncoder, CdrReader, check_values, estimate_cdr,
+                                             state_arrays_from_values)
+from heli_ft_control.stamps import step_of_ns
 
 
 class ObserverNode(HeliNode):
@@ -23,27 +27,37 @@ class ObserverNode(HeliNode):
         super().__init__("observer")
         self.observer = DisturbanceObserver(model_from(self.values), observer_config_from(self.values))
         self.realtime = self.values["realtime"]
-        self.states: dict[int, dict] = {}
+        self.states: dict[int, tuple] = {}
         self.cmds: dict[int, tuple] = {}
         self.last_cmd = (0.0, 0.0, 0.0, 0.0)
         self.next_k = 0
         self.pub = self.create_publisher(DisturbanceEstimate, topics.ESTIMATE, LOCKSTEP_QOS)
-        self.decode_state = raw_decoder("heli_msgs/msg/HeliState")
-        self.decode_cmd = raw_decoder("heli_msgs/msg/ActuatorCommand")
+        self._dt_ns = self.dt_ns
+        self._read_state = CdrReader("heli_msgs/msg/HeliState")
+        self._read_cmd = CdrReader("heli_msgs/msg/ActuatorCommand")
+        self._cdr = CdrEncoder("heli_msgs/msg/DisturbanceEstimate", "ned")
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_SUB_QOS, raw=True)
         self.ready_when([self.pub], [topics.STATE])
 
     def on_state(self, raw: bytes) -> None:
-        k, d = self.decode_checked(self.decode_state, raw, state_values, "state")
-        if k is not None and k >= self.next_k and k not in self.states:
-            self.states[k] = state_from_dict(d)
+        _, vals = self._read_state.read(raw)
+        k = vals[0]
+        bad = check_values(vals[STATE_CHECKED], INPUT_RANGE)
+        if bad is not None:
+            self.reject(f"state of step {k}: {bad}")
+        elif k >= self.next_k and k not in self.states:
+            self.states[k] = vals
             self.process()
 
     def on_cmd(self, raw: bytes) -> None:
-        k, d = self.decode_checked(self.decode_cmd, raw, command_from_dict, "actuator command")
-        if k is not None:
-            self.cmds[k] = command_from_dict(d)
+        stamp, u = self._read_cmd.read(raw)
+        k = step_of_ns(stamp, self._dt_ns)
+        bad = check_values(u, INPUT_RANGE)
+        if bad is not None:
+            self.reject(f"actuator command of step {k}: {bad}")
+        else:
+            self.cmds[k] = u
             self.process()
 
     def process(self) -> None:
@@ -59,16 +73,13 @@ class ObserverNode(HeliNode):
             else:
                 u_prev = (0.0, 0.0, 0.0, 0.0)
             self.last_cmd = u_prev
-            s = self.states.pop(k)
-            est = self.observer.update(s["velocity"], s["euler"], s["angular_velocity"], np.asarray(u_prev), self.dt)
-            msg = DisturbanceEstimate()
-            self.stamp_of(k, msg.header.stamp)
-            estimate_to_msg(msg, est)
-            msg.rejected_inputs = self.rejected
-            self.pub.publish(msg)
+            _, velocity, euler, omega = state_arrays_from_values(self.states.pop(k))
+            est = self.observer.update(velocity, euler, omega, np.asarray(u_prev), self.dt)
+            self.pub.publish(estimate_cdr(self._cdr, k * self._dt_ns, est, self.rejected))
             self.next_k += 1
-            for old in [j for j in self.cmds if j < k - 1]:
-                del self.cmds[old]
+            if self.cmds:
+                for old in [j for j in self.cmds if j < k - 1]:
+                    del self.cmds[old]
 
 
 def main(args=None) -> int:

@@ -3,7 +3,8 @@
 Step k uses state_k, ref_k and (ft_do only) estimate_k, matched by stamp, in step order.
 A guard that fires (attitude, thrust) publishes diagnostics with guard_tripped and the
 reason, a RunStatus DIVERGED on /heli/controller/guard, and no command: the plant ends
-the run as diverged.
+the run as diverged. Inputs are read raw and kept as unpacked tuples until their step is
+processed; command and diagnostics go out as raw CDR (docs/GRAPH.md, "Speed of the graph").
 """
 from __future__ import annotations
 
@@ -17,10 +18,12 @@ from heli_sim.errors import Diverged
 from heli_ft_control import topics
 from heli_ft_control.config import controller_config_from, model_from
 from heli_ft_control.control.controllers import MODE_CODES, TrackingController
-from heli_ft_control.ros.common import HeliNode, raw_decoder, run_node
+from heli_ft_control.ros.common import INPUT_RANGE, HeliNode, run_node
 from heli_ft_control.ros.qos import LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
-from heli_ft_control.ros.conversions import (command_to_msg, diagnostics_to_msg, estimate_from_dict, estimate_values,
-                          reference_from_dict, reference_values, state_from_dict, state_values)
+from heli_ft_control.ros.conversions import (ESTIMATE_CHECKED, STATE_CHECKED, CdrEncoder, CdrReader, check_values,
+                                             command_cdr, diagnostics_cdr, estimate_from_values, reference_from_values,
+                                             state_arrays_from_values)
+from heli_ft_control.stamps import step_of_ns
 
 
 class ControllerNode(HeliNode):
@@ -28,17 +31,21 @@ class ControllerNode(HeliNode):
         super().__init__("controller")
         self.controller = TrackingController(model_from(self.values), controller_config_from(self.values))
         self.mode = self.values["mode"]
-        self.states: dict[int, dict] = {}
-        self.refs: dict[int, TrajectoryReference] = {}
-        self.ests: dict[int, DisturbanceEstimate] = {}
+        self.states: dict[int, tuple] = {}
+        self.refs: dict[int, tuple] = {}
+        self.ests: dict[int, tuple] = {}
         self.next_k = 0
         self.tripped = False
         self.cmd_pub = self.create_publisher(ActuatorCommand, topics.COMMAND, LOCKSTEP_QOS)
         self.diag_pub = self.create_publisher(ControllerDiagnostics, topics.DIAGNOSTICS, LOCKSTEP_QOS)
         self.guard_pub = self.create_publisher(RunStatus, topics.GUARD, LATCHED_QOS)
-        self.decode_state = raw_decoder("heli_msgs/msg/HeliState")
-        self.decode_ref = raw_decoder("heli_msgs/msg/TrajectoryReference")
-        self.decode_est = raw_decoder("heli_msgs/msg/DisturbanceEstimate")
+        self._dt_ns = self.dt_ns
+        self._mode_code = MODE_CODES[self.mode]
+        self._read_state = CdrReader("heli_msgs/msg/HeliState")
+        self._read_ref = CdrReader("heli_msgs/msg/TrajectoryReference")
+        self._read_est = CdrReader("heli_msgs/msg/DisturbanceEstimate")
+        self._cmd_cdr = CdrEncoder("heli_msgs/msg/ActuatorCommand", "body")
+        self._diag_cdr = CdrEncoder("heli_msgs/msg/ControllerDiagnostics", "ned", {"guard_reason": ""})
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(TrajectoryReference, topics.REFERENCE, self.on_ref, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(DisturbanceEstimate, topics.ESTIMATE, self.on_est, LOCKSTEP_SUB_QOS, raw=True)
@@ -46,21 +53,33 @@ class ControllerNode(HeliNode):
                         + ([topics.ESTIMATE] if self.mode == "ft_do" else []))
 
     def on_state(self, raw: bytes) -> None:
-        k, d = self.decode_checked(self.decode_state, raw, state_values, "state")
-        if k is not None and k >= self.next_k and k not in self.states:
-            self.states[k] = state_from_dict(d)
+        _, vals = self._read_state.read(raw)
+        k = vals[0]
+        bad = check_values(vals[STATE_CHECKED], INPUT_RANGE)
+        if bad is not None:
+            self.reject(f"state of step {k}: {bad}")
+        elif k >= self.next_k and k not in self.states:
+            self.states[k] = vals
             self.process()
 
     def on_ref(self, raw: bytes) -> None:
-        k, d = self.decode_checked(self.decode_ref, raw, reference_values, "reference")
-        if k is not None and k >= self.next_k:
-            self.refs.setdefault(k, d)
+        stamp, vals = self._read_ref.read(raw)
+        k = step_of_ns(stamp, self._dt_ns)
+        bad = check_values(vals, INPUT_RANGE)
+        if bad is not None:
+            self.reject(f"reference of step {k}: {bad}")
+        elif k >= self.next_k:
+            self.refs.setdefault(k, vals)
             self.process()
 
     def on_est(self, raw: bytes) -> None:
-        k, d = self.decode_checked(self.decode_est, raw, estimate_values, "disturbance estimate")
-        if k is not None and k >= self.next_k:
-            self.ests.setdefault(k, d)
+        stamp, vals = self._read_est.read(raw)
+        k = step_of_ns(stamp, self._dt_ns)
+        bad = check_values(vals[ESTIMATE_CHECKED], INPUT_RANGE)
+        if bad is not None:
+            self.reject(f"disturbance estimate of step {k}: {bad}")
+        elif k >= self.next_k:
+            self.ests.setdefault(k, vals)
             self.process()
 
     def process(self) -> None:
@@ -69,18 +88,18 @@ class ControllerNode(HeliNode):
                and (not need_est or self.next_k in self.ests)):
             k = self.next_k
             t = k * self.dt
-            s = self.states.pop(k)
-            ref = reference_from_dict(self.refs.pop(k), t)
-            est_d = self.ests.pop(k, None)
-            est = estimate_from_dict(est_d) if (need_est and est_d is not None) else None
-            diag = ControllerDiagnostics()
-            self.stamp_of(k, diag.header.stamp)
-            diag.mode = MODE_CODES[self.mode]
+            position, velocity, euler, omega = state_arrays_from_values(self.states.pop(k))
+            ref = reference_from_values(self.refs.pop(k), t)
+            est_v = self.ests.pop(k, None)
+            est = estimate_from_values(est_v) if (need_est and est_v is not None) else None
             try:
-                out = self.controller.compute(t, s["position"], s["velocity"], s["euler"], s["angular_velocity"],
-                                              ref, est, self.dt)
+                out = self.controller.compute(t, position, velocity, euler, omega, ref, est, self.dt)
             except Diverged as exc:
                 self.tripped = True
+                diag = ControllerDiagnostics()
+                self.stamp_of(k, diag.header.stamp)
+                diag.header.frame_id = "ned"
+                diag.mode = self._mode_code
                 diag.guard_tripped = True
                 diag.guard_reason = exc.reason
                 diag.rejected_inputs = self.rejected
@@ -90,13 +109,10 @@ class ControllerNode(HeliNode):
                 self.guard_pub.publish(guard)
                 self.get_logger().error(str(exc))
                 return
-            cmd = ActuatorCommand()
-            self.stamp_of(k, cmd.header.stamp)
-            command_to_msg(cmd, out.command)
-            self.cmd_pub.publish(cmd)
-            diagnostics_to_msg(diag, out.diagnostics)
-            diag.rejected_inputs = self.rejected
-            self.diag_pub.publish(diag)
+            t_ns = k * self._dt_ns
+            self.cmd_pub.publish(command_cdr(self._cmd_cdr, t_ns, out.command))
+            self.diag_pub.publish(diagnostics_cdr(self._diag_cdr, t_ns, self._mode_code, out.diagnostics,
+                                                  self.rejected))
             self.next_k += 1
             self.ests.pop(k - 1, None)
 

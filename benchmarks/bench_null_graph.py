@@ -1,6 +1,7 @@
 """The graph against its transport floor: the null graph and the real graph, interleaved.
 
 python benchmarks/bench_null_graph.py [--controller ft_do|ft|bs] [--duration S] [--repeat N]
+                                      [--config FILE] [--use-sim-time]
 
 The null graph (benchmarks/null_graph/null_node.py) is the real graph without its work:
 the same five processes, node names and parameter file (written by sil's own run_params,
@@ -12,7 +13,9 @@ the script prints, per run and as medians: wall time per lockstep step (the plan
 loop time from /heli/status), CPU seconds per node during the lockstep loop (from
 /proc/<pid>/stat, sampled every 50 ms and interpolated at the loop's start and end), the
 messages per topic, and the real/floor ratio. Timings on a shared machine are noisy; the
-load average is printed before and after.
+load average is printed before and after. ``--use-sim-time`` runs both graphs with
+``use_sim_time: true`` for every node but the plant (what sil did before; the measurement
+behind sil's choice, docs/GRAPH.md "Speed of the graph").
 """
 from __future__ import annotations
 
@@ -33,7 +36,7 @@ from bench_graph import cpu_seconds
 from heli_ft_control import topics
 from heli_ft_control.bag.read import read_run
 from heli_ft_control.cli.sil import run_params
-from heli_ft_control.config import default_config_path, load_run_config
+from heli_ft_control.config import COMMON, default_config_path, load_run_config, read_param_file, write_param_file
 from heli_ft_control.ros.domain import graph_environment, lease_domain
 from heli_ft_control.ros.graph import NODES as START_ORDER
 from heli_ft_control.ros.graph import NodeProcesses, StatusWatcher
@@ -120,13 +123,13 @@ def _children(ppid: int) -> dict[str, int]:
     return out
 
 
-def run_real(controller: str, duration: float, out: Path, n_steps: int) -> Result:
+def run_real(controller: str, duration: float, out: Path, n_steps: int, config: Path) -> Result:
     with lease_domain() as lease:
         env = graph_environment(lease.domain_id)
         mon = Monitor(lease.domain_id)
         try:
             cmd = [sys.executable, "-m", "heli_ft_control.cli.sil", "--controller", controller, "--out", str(out),
-                   "--progress", "never", "--duration", repr(duration)]
+                   "--progress", "never", "--duration", repr(duration), "--config", str(config)]
             with open(out.with_suffix(".log"), "w") as log:
                 proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
                 pids: dict[str, int] = {}
@@ -144,10 +147,10 @@ def run_real(controller: str, duration: float, out: Path, n_steps: int) -> Resul
     return res
 
 
-def run_null(controller: str, duration: float, out: Path, n_steps: int) -> Result:
+def run_null(controller: str, duration: float, out: Path, n_steps: int, config: Path) -> Result:
     args = Namespace(seed=None, duration=duration, realtime=False, timeout=None)
     logs = out / "logs"
-    params = run_params(controller, args, default_config_path(), out, logs)
+    params = run_params(controller, args, config, out, logs)
     with lease_domain() as lease:
         env = graph_environment(lease.domain_id)
         mon = Monitor(lease.domain_id)
@@ -189,15 +192,23 @@ def main() -> None:
     ap.add_argument("--controller", default="ft_do", choices=["ft_do", "ft", "bs"])
     ap.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the config's)")
     ap.add_argument("--repeat", type=int, default=3, help="interleaved pairs of runs (default 3)")
+    ap.add_argument("--config", default=None, help="parameter file for both graphs (default: config/scenario.yaml)")
+    ap.add_argument("--use-sim-time", action="store_true",
+                    help="use_sim_time: true for every node but the plant, in both graphs")
     args = ap.parse_args()
-    cfg = load_run_config()
+    config = Path(args.config).resolve() if args.config else default_config_path()
+    cfg = load_run_config(config)
     duration = args.duration or cfg.duration
     n_steps = int(round(duration / cfg.control_period))
     root = Path(tempfile.mkdtemp(prefix="heli-bench-null-"))
+    if args.use_sim_time:
+        sections = read_param_file(config)
+        config = root / "sim_time.yaml"
+        write_param_file(sections, {COMMON: {"use_sim_time": True}}, config)
     load0 = os.getloadavg()
     print(f"controller {args.controller}: {duration:g} s simulated, {n_steps} lockstep steps, {args.repeat} "
-          f"interleaved pairs; load average before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f} "
-          f"on {os.cpu_count()} CPUs")
+          f"interleaved pairs; use_sim_time {'on' if args.use_sim_time else 'as sil sets it'}; load average "
+          f"before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f} on {os.cpu_count()} CPUs")
     header = "  " + f"{'':<14}{'ms/step':>8}" + "".join(f"{n:>11}" for n in NODES) + f"{'total':>9}"
     print("CPU seconds per node during the lockstep loop:")
     print(header)
@@ -208,7 +219,7 @@ def main() -> None:
         for g in order:
             out = root / f"{g}-{i}"
             out.mkdir()
-            got[g] = (run_null if g == "floor" else run_real)(args.controller, duration, out, n_steps)
+            got[g] = (run_null if g == "floor" else run_real)(args.controller, duration, out, n_steps, config)
             print(_row(f"{i + 1} {g}", got[g].ms_per_step, got[g].cpu_loop), flush=True)
         pairs.append((got["floor"], got["real"]))
     load1 = os.getloadavg()

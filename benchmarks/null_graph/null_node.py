@@ -30,6 +30,7 @@ from heli_ft_control import topics
 from heli_ft_control.ros.common import HeliNode, run_node, running, spin_once
 from heli_ft_control.ros.qos import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
 from heli_ft_control.ros.recorder_node import RECORDER_CLOCK_QOS
+from heli_ft_control.ros.reference_node import AHEAD
 from heli_ft_control.stamps import NS_PER_S, header_stamp_ns, period_ns
 
 _STAMP = struct.Struct("<iI")          # builtin_interfaces/Time right after the 4-byte CDR header
@@ -145,7 +146,7 @@ class NullPlant(NullNode):
 
 
 class NullReference(NullNode):
-    """On state_k: the references up to step k + 1 (ref_{k+1} is waiting when state_{k+1} comes)."""
+    """On state_k: the references up to step k + AHEAD, as the real reference node does."""
 
     def __init__(self) -> None:
         super().__init__("reference")
@@ -156,7 +157,7 @@ class NullReference(NullNode):
         self.ready_when([self.pub], [topics.STATE])
 
     def on_state(self, raw: bytes) -> None:
-        last = min(self.step_of_raw(raw) + 1, self.n_steps)
+        last = min(self.step_of_raw(raw) + AHEAD, self.n_steps)
         while self.next_k <= last:
             self.pub.publish(self.ref.at(self.next_k))
             self.next_k += 1

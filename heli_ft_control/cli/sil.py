@@ -64,12 +64,22 @@ class Progress:
             sys.stderr.write("\n")
 
 
+def sim_time_overrides() -> dict[str, dict]:
+    """use_sim_time of the built-in nodes (docs/GRAPH.md, "Speed of the graph").
+
+    They match their inputs by header stamp and never read ROS time, so sil does not turn
+    use_sim_time on for them: the /clock subscription it adds to each (rclpy's TimeSource)
+    costs about 0.1 ms per step for the four of them on the project's 2-core machines. A
+    config file may still set it; the plant, which publishes /clock for the user's
+    use_sim_time nodes, never runs on simulated time."""
+    return {COMMON: {}, "plant": {"use_sim_time": False}}
+
+
 def run_params(mode: str, args, cfg_path: Path, batch: Path, logs: Path) -> Path:
     """Write the run's merged parameter file (rcl lets a params file win over -p)."""
     logs.mkdir(parents=True, exist_ok=True)
     overrides = {
-        COMMON: {"use_sim_time": True},
-        "plant": {"use_sim_time": False},
+        **sim_time_overrides(),
         "controller": {"mode": mode},
         "recorder": {"output_dir": str(batch), "run_id": mode, "controller_mode": mode,
                      "git_commit": git_commit() or "unknown"},

@@ -175,7 +175,7 @@ def reference_cdr(enc: CdrEncoder, stamp_ns: int, ref: ReferenceSample) -> bytes
 
 
 def command_cdr(enc: CdrEncoder, stamp_ns: int, u) -> bytes:
-    return enc.encode(stamp_ns, *(float(v) for v in u))
+    return enc.encode(stamp_ns, *np.asarray(u, dtype=float).tolist())
 
 
 def diagnostics_cdr(enc: CdrEncoder, stamp_ns: int, mode: int, d: dict, rejected: int) -> bytes:

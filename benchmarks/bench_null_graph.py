@@ -1,7 +1,7 @@
 """The graph against its transport floor: the null graph and the real graph, interleaved.
 
 python benchmarks/bench_null_graph.py [--controller ft_do|ft|bs] [--duration S] [--repeat N]
-                                      [--config FILE] [--use-sim-time]
+                                      [--config FILE] [--use-sim-time] [--swap NODE,...]
 
 The null graph (benchmarks/null_graph/null_node.py) is the real graph without its work:
 the same five processes, node names and parameter file (written by sil's own run_params,
@@ -15,7 +15,10 @@ loop time from /heli/status), CPU seconds per node during the lockstep loop (fro
 messages per topic, and the real/floor ratio. Timings on a shared machine are noisy; the
 load average is printed before and after. ``--use-sim-time`` runs both graphs with
 ``use_sim_time: true`` for every node but the plant (what sil did before; the measurement
-behind sil's choice, docs/GRAPH.md "Speed of the graph").
+behind sil's choice, docs/GRAPH.md "Speed of the graph"). ``--swap recorder,reference``
+runs those real nodes inside the null graph (a per-node profile: what each node adds to
+the floor; the null plant's all-zero states make no sense to a real plant, so it cannot be
+swapped in).
 """
 from __future__ import annotations
 
@@ -147,7 +150,8 @@ def run_real(controller: str, duration: float, out: Path, n_steps: int, config: 
     return res
 
 
-def run_null(controller: str, duration: float, out: Path, n_steps: int, config: Path) -> Result:
+def run_null(controller: str, duration: float, out: Path, n_steps: int, config: Path,
+             swap: tuple[str, ...] = ()) -> Result:
     args = Namespace(seed=None, duration=duration, realtime=False, timeout=None)
     logs = out / "logs"
     params = run_params(controller, args, config, out, logs)
@@ -158,9 +162,10 @@ def run_null(controller: str, duration: float, out: Path, n_steps: int, config: 
         errors = []
         try:
             for name in START_ORDER:
-                nodes.start(name, params, [sys.executable, str(NULL_NODE), name])
+                nodes.start(name, params, None if name in swap else [sys.executable, str(NULL_NODE), name])
             pids = {n: p.pid for n, p in nodes.procs.items()}
-            counts_file = out / controller / "counts.json"
+            # the null recorder writes counts.json; a real one (--swap recorder) a bag
+            counts_file = out / controller / ("metadata.yaml" if "recorder" in swap else "counts.json")
             plant = nodes.procs["plant"]
             while plant.poll() is None:
                 mon.poll(pids)
@@ -173,7 +178,8 @@ def run_null(controller: str, duration: float, out: Path, n_steps: int, config: 
             res = mon.result("floor", n_steps)
             if plant.returncode != 0:
                 raise SystemExit(f"null plant exited {plant.returncode}; logs in {logs}")
-            res.counts = json.loads(counts_file.read_text())
+            res.counts = (dict(read_run(out / controller).counts) if "recorder" in swap
+                          else json.loads(counts_file.read_text()))
         finally:
             errors = nodes.stop()
             mon.close()
@@ -195,7 +201,14 @@ def main() -> None:
     ap.add_argument("--config", default=None, help="parameter file for both graphs (default: config/scenario.yaml)")
     ap.add_argument("--use-sim-time", action="store_true",
                     help="use_sim_time: true for every node but the plant, in both graphs")
+    ap.add_argument("--swap", default="", help="comma-separated real nodes to run inside the null graph "
+                    "(reference, observer, controller, recorder)")
     args = ap.parse_args()
+    swap = tuple(n for n in args.swap.split(",") if n)
+    bad = [n for n in swap if n not in ("reference", "observer", "controller", "recorder")]
+    if bad:
+        ap.error(f"--swap: {', '.join(bad)} cannot run in the null graph (choose from reference, observer, "
+                 "controller, recorder)")
     config = Path(args.config).resolve() if args.config else default_config_path()
     cfg = load_run_config(config)
     duration = args.duration or cfg.duration
@@ -207,7 +220,8 @@ def main() -> None:
         write_param_file(sections, {COMMON: {"use_sim_time": True}}, config)
     load0 = os.getloadavg()
     print(f"controller {args.controller}: {duration:g} s simulated, {n_steps} lockstep steps, {args.repeat} "
-          f"interleaved pairs; use_sim_time {'on' if args.use_sim_time else 'as sil sets it'}; load average "
+          f"interleaved pairs; use_sim_time {'on' if args.use_sim_time else 'as sil sets it'}; "
+          f"{'real ' + ', '.join(swap) + ' inside the null graph; ' if swap else ''}load average "
           f"before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f} on {os.cpu_count()} CPUs")
     header = "  " + f"{'':<14}{'ms/step':>8}" + "".join(f"{n:>11}" for n in NODES) + f"{'total':>9}"
     print("CPU seconds per node during the lockstep loop:")
@@ -219,7 +233,10 @@ def main() -> None:
         for g in order:
             out = root / f"{g}-{i}"
             out.mkdir()
-            got[g] = (run_null if g == "floor" else run_real)(args.controller, duration, out, n_steps, config)
+            if g == "floor":
+                got[g] = run_null(args.controller, duration, out, n_steps, config, swap)
+            else:
+                got[g] = run_real(args.controller, duration, out, n_steps, config)
             print(_row(f"{i + 1} {g}", got[g].ms_per_step, got[g].cpu_loop), flush=True)
         pairs.append((got["floor"], got["real"]))
     load1 = os.getloadavg()

@@ -6,8 +6,8 @@ QoS (documented in docs/GRAPH.md):
   offer TRANSIENT_LOCAL and the recorder asks for it, so a recorder that matches a moment
   late still receives the first steps; the nodes subscribe VOLATILE so that any reliable
   publisher (a user's tool) matches them.
-- /clock: as ROS 2 expects it (rosgraph_msgs/Clock, KEEP_LAST(1); the plant offers
-  RELIABLE, which also serves the BEST_EFFORT subscription of rclpy's TimeSource).
+- /clock: rosgraph_msgs/Clock; the plant offers RELIABLE, KEEP_LAST(LOCKSTEP_DEPTH), which
+  also serves the BEST_EFFORT subscription of rclpy's TimeSource.
 - /heli/status, /heli/controller/guard and /heli/ready: RELIABLE, TRANSIENT_LOCAL (latched)
   life-cycle reports (RunStatus, RunStatus, std_msgs/String).
 """

@@ -120,8 +120,9 @@ def _children(ppid: int) -> dict[str, int]:
             cl = (d / "cmdline").read_bytes().split(b"\0")
         except (OSError, IndexError, ValueError):
             continue
-        for n in NODES:
-            if any(c.endswith(f"/heli_ft_control/{n}".encode()) for c in cl[:2]):
+        for n in NODES:      # the installed executable, or python -m (ros/graph.py executable())
+            if any(c.endswith(f"/heli_ft_control/{n}".encode()) or c == f"heli_ft_control.ros.{n}_node".encode()
+                   for c in cl[:3]):
                 out[n] = int(d.name)
     return out
 

@@ -22,7 +22,7 @@ export RMW_IMPLEMENTATION ?= rmw_fastrtps_cpp
 WS := source $(ROOT)/workspace.bash &&
 
 BUILD_INPUTS := setup.py setup.cfg package.xml resource/heli_ft_control \
-	$(shell find heli_ft_control heli_sim config msg_defs -type f -not -name '*.pyc' -not -path '*/__pycache__/*' 2>/dev/null)
+	$(shell find heli_ft_control heli_sim config msg_defs examples -type f -not -name '*.pyc' -not -path '*/__pycache__/*' 2>/dev/null)
 
 .PHONY: help setup build run test bench lock clean docs
 
@@ -40,7 +40,7 @@ $(VENV_STAMP): requirements.txt constraints.txt tools/fix_cmake_paths.py
 setup: $(VENV_STAMP)
 
 $(BUILD_STAMP): $(VENV_STAMP) $(BUILD_INPUTS)
-	$(WS) colcon --log-base log build --paths . msg_defs --event-handlers console_direct- \
+	$(WS) colcon --log-base log build --paths . msg_defs examples/heli_example_controller --event-handlers console_direct- \
 		--cmake-args -DPython3_EXECUTABLE=$(ROOT)/$(VENV)/bin/python -DBUILD_TESTING=OFF
 	@touch $@
 

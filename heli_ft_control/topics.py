@@ -36,3 +36,6 @@ RECORDED = {
     STATUS: "heli_msgs/msg/RunStatus",
     GUARD: "heli_msgs/msg/RunStatus",
 }
+
+# topics a controller may leave out (docs/CONTRACT.md): the recorder does not wait for them
+OPTIONAL = (GUARD, DIAGNOSTICS)

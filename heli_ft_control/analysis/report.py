@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from heli_ft_control.bag.read import RunData
-from heli_ft_control.metrics import AXES, CONTROLLER_LABELS, METRIC_LABELS, METRICS, PAPER_TABLE2, format_table, ordering_holds, tracking_metrics
+from heli_ft_control.metrics import AXES, CONTROLLER_LABELS, CONTROLLERS, METRIC_LABELS, METRICS, PAPER_TABLE2, format_table, ordering_holds, tracking_metrics
 
 
 def run_metrics(run: RunData) -> dict:
@@ -15,7 +15,27 @@ def run_metrics(run: RunData) -> dict:
 
 
 def run_label(run: RunData) -> str:
-    return run.mode or run.path.name
+    """The built-in mode, else the run's label (sil --label; the recorder's controller_mode), else the folder."""
+    return run.mode or run.meta.get("label") or run.path.name
+
+
+def _labelled_rows(text: str, comp: dict, n_builtin: int) -> str:
+    """Add the rows of runs that are not a built-in mode (a user's controller or observer) after
+    the built-in rows of each metric block of ``format_table``'s text."""
+    others = {label: r for label, r in comp.items() if r["mode"] not in CONTROLLERS}
+    if not others:
+        return text
+    lines, out = text.split("\n"), []
+    block = 1 + n_builtin
+    for i, metric in enumerate(METRICS):
+        out += lines[i * block:(i + 1) * block]
+        for label, r in others.items():
+            row = f"  {label:<14}" + "".join(f"{r['metrics'][ax][metric]:>11.4f}" for ax in AXES)
+            if r["status"] != "finished":
+                row += (f"   {r['status'].upper()}: bag ends at t = {r['end_time']:.3f} s"
+                        + (f" ({r['reason']})" if r["reason"] else ""))
+            out.append(row)
+    return "\n".join(out + lines[len(METRICS) * block:])
 
 
 def comparison(runs: list[RunData]) -> dict:
@@ -72,12 +92,12 @@ def csv_table(comp: dict) -> str:
 
 
 def console_table(comp: dict) -> str:
-    per = {r["mode"]: r["metrics"] for r in comp.values() if r["mode"]}
+    per = {r["mode"]: r["metrics"] for r in comp.values() if r["mode"] in CONTROLLERS}
     div = {r["mode"]: (f"DIVERGED at t = {r['end_time']:.3f} s ({r['reason']})" if r["status"] == "diverged"
                        else f"{r['status'].upper()}: bag ends at t = {r['end_time']:.3f} s"
                        + (f" ({r['reason']})" if r["reason"] else ""))
-           for r in comp.values() if r["status"] != "finished" and r["mode"]}
-    text = format_table(per, div)
+           for r in comp.values() if r["status"] != "finished" and r["mode"] in CONTROLLERS}
+    text = _labelled_rows(format_table(per, div), comp, len(per))
     if len(per) == 3:
         holds = ordering_holds(per)
         text += "\npaper ordering FT+DO < FT < BS (mean |e|): " + ", ".join(

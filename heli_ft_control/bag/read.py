@@ -165,6 +165,6 @@ def read_run(path: str | Path, control_period: float | None = None, topics_wante
         run.status_sim_time = float(last["sim_time"])
         run.rejected_commands = int(last["rejected_commands"])
         run.late_commands = int(last["late_commands"])
-    if not run.mode and msgs.get(topics.DIAGNOSTICS):
+    if not run.mode and "label" not in meta and msgs.get(topics.DIAGNOSTICS):   # bags older than the label
         run.mode = {0: "ft_do", 1: "ft", 2: "bs"}.get(int(msgs[topics.DIAGNOSTICS][0]["mode"]), "")
     return run

@@ -2,6 +2,11 @@
 
 sil [--controller ft_do|ft|bs|all] [--seed N] [--config FILE] [--duration S] [--out DIR]
     [--realtime] [--timeout S] [--progress auto|always|never]
+    [--controller-node "COMMAND ..." [--label NAME]] [--observer-node "COMMAND ..." [--label NAME]]
+
+``--controller-node`` / ``--observer-node`` add a run in which a user's process takes the
+place of the built-in controller (or observer), in the same lockstep graph; its run is
+shown as NAME in the bag, the table and ``evaluate`` (docs/CONTRACT.md).
 
 Each graph runs on its own free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set) with
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (unless set). Runs land in
@@ -14,6 +19,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
+import shlex
+import shutil
 import signal
 import subprocess
 import sys
@@ -25,7 +33,7 @@ from heli_ft_control.bag.read import read_run
 from heli_ft_control.config import COMMON, default_config_path, load_run_config, read_param_file, write_param_file
 from heli_ft_control.control.controllers import MODES
 from heli_ft_control.ros.domain import graph_environment, lease_domain
-from heli_ft_control.ros.graph import RunOutcome, run_graph
+from heli_ft_control.ros.graph import ExternalNode, RunOutcome, run_graph
 from heli_ft_control.errors import BagError, ConfigError
 from heli_ft_control.analysis.report import comparison, console_table, write_tables
 
@@ -64,14 +72,16 @@ class Progress:
             sys.stderr.write("\n")
 
 
-def run_params(mode: str, args, cfg_path: Path, batch: Path, logs: Path) -> Path:
-    """Write the run's merged parameter file (rcl lets a params file win over -p)."""
+def run_params(mode: str, args, cfg_path: Path, batch: Path, logs: Path, label: str | None = None) -> Path:
+    """Write the run's merged parameter file (rcl lets a params file win over -p).
+
+    ``label`` names the run of an external node (its folder and the bag's controller_mode)."""
     logs.mkdir(parents=True, exist_ok=True)
     overrides = {
         COMMON: {"use_sim_time": True},
         "plant": {"use_sim_time": False},
         "controller": {"mode": mode},
-        "recorder": {"output_dir": str(batch), "run_id": mode, "controller_mode": mode,
+        "recorder": {"output_dir": str(batch), "run_id": label or mode, "controller_mode": label or mode,
                      "git_commit": git_commit() or "unknown"},
     }
     if args.seed is not None:
@@ -88,10 +98,64 @@ def run_params(mode: str, args, cfg_path: Path, batch: Path, logs: Path) -> Path
     return run_params
 
 
+# ---------------------------------------------------------------- external nodes (docs/CONTRACT.md)
+LABEL_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]{0,63}$")
+RESERVED_LABELS = set(MODES) | {"all", "logs", "latest", "evaluation"}
+
+
+class _External(argparse.Action):
+    """--controller-node / --observer-node CMD: one more run, in the order given."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        role = "controller" if option_string == "--controller-node" else "observer"
+        namespace.external = list(namespace.external or []) + [[role, values, None]]
+
+
+class _Label(argparse.Action):
+    """--label NAME: the name of the run of the --controller-node/--observer-node just before."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        if not namespace.external:
+            parser.error("--label names the run of the --controller-node or --observer-node given before it")
+        if namespace.external[-1][2] is not None:
+            parser.error(f"--label {values}: that node has a label already ({namespace.external[-1][2]})")
+        namespace.external[-1][2] = values
+
+
+def external_runs(specs) -> list[ExternalNode]:
+    """The external nodes of the command line, checked (ConfigError naming the problem)."""
+    out: list[ExternalNode] = []
+    for role, command, label in specs or []:
+        opt = f"--{role}-node"
+        try:
+            words = shlex.split(command)
+        except ValueError as exc:
+            raise ConfigError(f"{opt} {command!r}: {exc}") from None
+        if not words:
+            raise ConfigError(f"{opt}: empty command")
+        first = words[0]
+        if "$" not in first and shutil.which(first) is None:
+            raise ConfigError(f"{opt} {command!r}: {first!r} is not an executable file or a command on PATH")
+        if label is None:
+            base = f"ext_{role}"
+            label, n = base, 1
+            while label in [e.label for e in out]:
+                n += 1
+                label = f"{base}-{n}"
+        if not LABEL_RE.match(label) or label in RESERVED_LABELS:
+            raise ConfigError(f"--label {label!r}: a run label is 1-64 of A-Z a-z 0-9 _ . + - (not starting with "
+                              f". + -) and not one of {sorted(RESERVED_LABELS)}")
+        if label in [e.label for e in out]:
+            raise ConfigError(f"--label {label!r} is given twice")
+        out.append(ExternalNode(role=role, command=command, label=label))
+    return out
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="sil", description="Run the heli_ft_control ROS 2 graph (plant, reference, "
                                  "observer, controller, recorder) and compare the controllers from the bags.")
-    ap.add_argument("--controller", default="ft_do", choices=list(MODES) + ["all"])
+    ap.add_argument("--controller", default=None, choices=list(MODES) + ["all"],
+                    help="built-in controller(s) to run (default: ft_do, or none when an external node is given)")
     ap.add_argument("--seed", type=int, default=None, help="run seed (default: the config's)")
     ap.add_argument("--config", default=None, help="ROS 2 parameter YAML (default: config/scenario.yaml)")
     ap.add_argument("--duration", type=float, default=None, help="simulated seconds (default: the config's)")
@@ -100,6 +164,14 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--timeout", type=float, default=None, help="wall seconds the plant waits for a command")
     ap.add_argument("--progress", choices=["auto", "always", "never"], default="auto",
                     help="progress bar on stderr (auto: when stderr is a terminal)")
+    ap.add_argument("--controller-node", dest="external", action=_External, metavar="COMMAND",
+                    help="one more run with this process in place of the built-in controller (docs/CONTRACT.md); "
+                         "one string, split like a shell, $HELI_PARAMS_FILE etc. expanded; no ROS arguments added")
+    ap.add_argument("--observer-node", dest="external", action=_External, metavar="COMMAND",
+                    help="one more run with this process in place of the built-in observer (controller: ft_do)")
+    ap.add_argument("--label", action=_Label, metavar="NAME",
+                    help="name of the run of the --controller-node/--observer-node given just before "
+                         "(default ext_controller, ext_observer)")
     return ap
 
 
@@ -117,11 +189,15 @@ def main(argv: list[str] | None = None) -> int:
                                   f"{cfg.control_period} s")
         if args.timeout is not None and not args.timeout > 0:
             raise ConfigError(f"--timeout must be > 0, got {args.timeout}")
+        externals = external_runs(args.external)
     except ConfigError as exc:
         print(f"sil: error: {exc}", file=sys.stderr)
         return 2
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    modes = list(MODES) if args.controller == "all" else [args.controller]
+    controller = args.controller or ("ft_do" if not externals else None)
+    modes = list(MODES) if controller == "all" else [controller] if controller else []
+    # (label, built-in controller mode, external nodes) of every run, built-in ones first
+    plan = [(m, m, None) for m in modes] + [(e.label, "ft_do", e) for e in externals]
     seed = args.seed if args.seed is not None else cfg.seed
     stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
     out_root = Path(args.out).resolve()
@@ -145,19 +221,23 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: interrupted.append(True))
     outcomes: list[RunOutcome] = []
     try:
-        for mode in modes:
+        for label, mode, ext in plan:
             user_domain = os.environ.get("ROS_DOMAIN_ID")
             lease = None if user_domain else lease_domain()
             domain = int(user_domain) if user_domain else lease.domain_id
             try:
                 env = graph_environment(domain)
-                print(f"sil: {mode}: seed {seed}, ROS_DOMAIN_ID {domain}, "
-                      f"discovery {env['ROS_AUTOMATIC_DISCOVERY_RANGE']}, bag {batch / mode}", flush=True)
-                logs = batch / "logs" / mode
-                params = run_params(mode, args, cfg_path, batch, logs)
-                progress = Progress(args.progress, mode, load_run_config(params).duration)
+                print(f"sil: {label}: seed {seed}, ROS_DOMAIN_ID {domain}, "
+                      f"discovery {env['ROS_AUTOMATIC_DISCOVERY_RANGE']}, bag {batch / label}", flush=True)
+                logs = batch / "logs" / label
+                params = run_params(mode, args, cfg_path, batch, logs, label if ext else None)
+                if ext is not None:
+                    print(f"sil: {label}: external {ext.role}: {ext.command} (log {logs / (ext.role + '.log')}; "
+                          f"HELI_PARAMS_FILE={params})", flush=True)
+                progress = Progress(args.progress, label, load_run_config(params).duration)
                 try:
-                    oc = run_graph(mode, params, batch / mode, logs, env, domain, interrupted, progress.update)
+                    oc = run_graph(label, params, batch / label, logs, env, domain, interrupted, progress.update,
+                                   external={ext.role: ext} if ext else None)
                 finally:
                     progress.close()
             finally:
@@ -165,9 +245,11 @@ def main(argv: list[str] | None = None) -> int:
                     lease.release()
             outcomes.append(oc)
             rtf = f", {oc.sim / oc.wall:.2f}x real time" if oc.wall > 0 and oc.sim > 0 else ""
-            print(f"sil: {mode}: {oc.message} ({oc.sim:.2f} s simulated in {oc.wall:.2f} s wall{rtf})", flush=True)
+            print(f"sil: {label}: {oc.message} ({oc.sim:.2f} s simulated in {oc.wall:.2f} s wall{rtf})", flush=True)
             for e in oc.node_errors:
-                print(f"sil: {mode}: {e}", flush=True)
+                print(f"sil: {label}: {e}", flush=True)
+            for w in getattr(oc, "warnings", []):
+                print(f"sil: {label}: warning: {w}", flush=True)
             if interrupted:
                 break
     finally:

@@ -6,6 +6,9 @@ the processes follow is in docs/GRAPH.md.
 """
 from __future__ import annotations
 
+import os
+import re
+import shlex
 import signal
 import subprocess
 import sys
@@ -32,6 +35,7 @@ class RunOutcome:
     wall: float = 0.0
     sim: float = 0.0
     node_errors: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
 
 
 def executable(name: str) -> list[str]:
@@ -76,6 +80,7 @@ class NodeProcesses:
         self.env = env
         self.procs: dict[str, subprocess.Popen] = {}
         self._files: dict[str, IO[str]] = {}
+        self.groups: set[str] = set()       # started by start_external: signalled as a process group
 
     def start(self, name: str, params: Path, command: list[str] | None = None) -> subprocess.Popen:
         """Start node ``name`` (its executable unless ``command`` is given) with ``params``."""
@@ -84,6 +89,24 @@ class NodeProcesses:
         self.procs[name] = subprocess.Popen(cmd, env=self.env, stdin=subprocess.DEVNULL,
                                             stdout=self._files[name], stderr=subprocess.STDOUT)
         return self.procs[name]
+
+    def start_external(self, name: str, words: list[str], env: dict[str, str]) -> subprocess.Popen:
+        """Start a user's process for role ``name`` exactly as ``words`` (no ROS arguments added),
+        in its own process group (a shell or ``ros2 run`` wrapper is stopped with its children)."""
+        self._files[name] = open(self.logs / f"{name}.log", "w", encoding="utf-8")
+        self.groups.add(name)
+        self.procs[name] = subprocess.Popen(words, env=env, stdin=subprocess.DEVNULL, stdout=self._files[name],
+                                            stderr=subprocess.STDOUT, start_new_session=True)
+        return self.procs[name]
+
+    def _signal(self, name: str, p: subprocess.Popen, sig: int) -> None:
+        if name in self.groups:
+            try:
+                os.killpg(p.pid, sig)
+                return
+            except OSError:
+                pass
+        p.send_signal(sig)
 
     def log(self, name: str) -> Path:
         return self.logs / f"{name}.log"
@@ -95,16 +118,27 @@ class NodeProcesses:
     def stop(self, timeout: float = STOP_TIMEOUT) -> list[str]:
         """SIGINT to every live process, wait, kill what is left; the messages of those killed."""
         errors = []
-        for p in self.procs.values():
+        for name, p in self.procs.items():
             if p.poll() is None:
-                p.send_signal(signal.SIGINT)
+                self._signal(name, p, signal.SIGINT)
         for name, p in self.procs.items():
             try:
                 p.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
-                p.kill()
+                self._signal(name, p, signal.SIGKILL)
                 p.wait()
                 errors.append(f"node '{name}' did not stop on SIGINT within {timeout:g} s and was killed")
+        for name in self.groups:        # what a wrapper left behind in the user's process group
+            try:
+                os.killpg(self.procs[name].pid, 0)
+            except OSError:
+                continue
+            time.sleep(0.5)
+            try:
+                os.killpg(self.procs[name].pid, signal.SIGKILL)
+                errors.append(f"node '{name}': processes of its group outlived it and were killed")
+            except OSError:
+                pass
         for f in self._files.values():
             f.close()
         return errors
@@ -144,14 +178,168 @@ class StatusWatcher:
         self.rclpy.try_shutdown(context=self.context)
 
 
+# ---------------------------------------------------------------- external (user) nodes
+# A user's controller or observer process runs in place of the built-in node of that role
+# (docs/CONTRACT.md). The launcher starts it exactly as given, adds no ROS arguments, and
+# gives it the run's parameter file, role and label in its environment.
+EXTERNAL_ROLES = ("controller", "observer")
+EXTERNAL_OUTPUT = {"controller": "/heli/actuator_cmd", "observer": "/heli/disturbance/estimate"}
+
+
+@dataclass
+class ExternalNode:
+    """A user's process for ``role``: ``command`` as typed (one string), its run shown as ``label``."""
+
+    role: str
+    command: str
+    label: str
+
+    def words(self, env: dict[str, str]) -> list[str]:
+        """The command split like a POSIX shell would, with $NAME / ${NAME} taken from ``env``."""
+        def sub(m: re.Match) -> str:
+            name = m.group(1) or m.group(2)
+            return env.get(name, m.group(0))
+        return [re.sub(r"\$(?:\{([A-Za-z_][A-Za-z0-9_]*)\}|([A-Za-z_][A-Za-z0-9_]*))", sub, w)
+                for w in shlex.split(self.command)]
+
+    def who(self) -> str:
+        return f"external {self.role} '{self.label}' ({self.command})"
+
+
+def external_environment(env: dict[str, str], ext: ExternalNode, params: Path) -> dict[str, str]:
+    """The environment of a user's process: the graph's (ROS_DOMAIN_ID, discovery range) plus
+    HELI_PARAMS_FILE, HELI_ROLE and HELI_LABEL; Python output unbuffered so its log is current."""
+    out = dict(env)
+    out.update(HELI_PARAMS_FILE=str(params), HELI_ROLE=ext.role, HELI_LABEL=ext.label, PYTHONUNBUFFERED="1")
+    return out
+
+
+class ExternalGuard:
+    """Ends a run whose external node publishes invalid commands, and names it.
+
+    The plant rejects a NaN/Inf or out-of-range command and holds the last valid one; a
+    benchmark run flown on held commands is not comparable, so once /heli/status reports a
+    rejected command the launcher stops the plant, publishes FAILED with the cause on
+    /heli/status (recorded in the bag) and lets the recorder close the bag.
+    """
+
+    def __init__(self, node, external: dict[str, ExternalNode]) -> None:
+        from heli_msgs.msg import RunStatus
+
+        from heli_ft_control import topics
+        from heli_ft_control.ros.qos import LATCHED_QOS
+        self.node = node
+        self.external = external
+        self.RunStatus = RunStatus
+        self.status_pub = node.create_publisher(RunStatus, topics.STATUS, LATCHED_QOS)
+
+    def check(self, st, nodes: "NodeProcesses") -> str | None:
+        """A message naming the external node and the cause if the run must end now, else None."""
+        if st is None:
+            return None
+        ctrl = self.external.get("controller")
+        if ctrl is not None and st.rejected_commands > 0:
+            line = _last_line_with(nodes.log("plant"), "rejected")
+            return (f"{ctrl.who()} published invalid commands: the plant rejected {st.rejected_commands} "
+                    f"/heli/actuator_cmd message(s) (NaN/Inf or beyond command_range) by t = {st.sim_time:.3f} s"
+                    + (f": {line}" if line else ""))
+        return None
+
+    def qos_warnings(self) -> list[str]:
+        """Publishers of an external node's output that the recorder cannot record (VOLATILE)."""
+        from rclpy.qos import DurabilityPolicy
+        out = []
+        for role, ext in self.external.items():
+            topic = EXTERNAL_OUTPUT[role]
+            for info in self.node.get_publishers_info_by_topic(topic):
+                if info.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL:
+                    out.append(f"{ext.who()} offers {topic} with durability {info.qos_profile.durability.name}: "
+                               "the recorder asks for TRANSIENT_LOCAL and does not record it (docs/CONTRACT.md)")
+        return out
+
+    def end_run(self, nodes: "NodeProcesses", st, reason: str, bag_folder: Path, interrupted: list) -> None:
+        """Stop the plant, publish FAILED with ``reason``, wait for the recorder to close the bag."""
+        from rclpy.duration import Duration
+        plant = nodes.procs["plant"]
+        if plant.poll() is None:
+            plant.send_signal(signal.SIGINT)
+            try:
+                plant.wait(timeout=STOP_TIMEOUT)
+            except subprocess.TimeoutExpired:
+                pass
+        msg = self.RunStatus(state=self.RunStatus.FAILED, reason=reason[:1000], step=st.step, sim_time=st.sim_time,
+                             wall_time=st.wall_time, rejected_commands=st.rejected_commands,
+                             late_commands=st.late_commands)
+        msg.header.stamp = st.header.stamp
+        self.status_pub.publish(msg)
+        try:
+            self.status_pub.wait_for_all_acked(Duration(seconds=2.0))
+        except Exception:  # noqa: BLE001 - best effort: the bag is closed on SIGINT anyway
+            pass
+        deadline = time.monotonic() + CLOSE_TIMEOUT
+        while (not (bag_folder / "metadata.yaml").exists() and nodes.procs["recorder"].poll() is None
+               and time.monotonic() < deadline and not interrupted):
+            time.sleep(0.05)
+
+
+def _last_line_with(log: Path, word: str) -> str:
+    try:
+        lines = [ln.strip() for ln in log.read_text(errors="replace").splitlines() if word in ln]
+    except OSError:
+        return ""
+    return lines[-1][:300] if lines else ""
+
+
+def explain_external(out: RunOutcome, external: dict[str, ExternalNode], nodes: "NodeProcesses",
+                     started: bool) -> None:
+    """Rewrite a failed run's message so that it names the external node and the cause."""
+    if out.status not in ("failed",) or not external:
+        return
+    msg = out.message
+    for role, ext in external.items():
+        log = nodes.log(role)
+        if msg.startswith(f"node '{role}' died"):
+            rest = msg[len(f"node '{role}' died"):].replace(" during the run", "", 1)
+            when = "during the run" if started else "before the first step"
+            out.message = f"{ext.who()} died{rest.split(':', 1)[0]} {when}" + (
+                f":{rest.split(':', 1)[1]}" if ":" in rest else "") + f" (its log: {log})"
+            return
+        m = re.search(r"no ready report within ([0-9.e+]+) s from node\(s\) ([\w, ]+)", msg)
+        if m and role in [n.strip() for n in m.group(2).split(",")]:
+            out.message = (f"{ext.who()} never reported ready: no '{role}' on /heli/ready within {m.group(1)} s "
+                           f"(it must subscribe its inputs, open its publishers and then publish '{role}' on "
+                           f"/heli/ready; docs/CONTRACT.md) (its log: {log})")
+            return
+        m = re.search(r"no /heli/actuator_cmd for step (\d+) \(t = ([0-9.]+) s\) within ([0-9.e+]+) s", msg)
+        if m and role == "controller":
+            out.message = (f"{ext.who()} stopped answering: no /heli/actuator_cmd for step {m.group(1)} "
+                           f"(t = {m.group(2)} s) within {m.group(3)} s (its log: {log})")
+            return
+        if m and role == "observer":
+            bad = _last_line_with(nodes.log("controller"), "rejected disturbance estimate")
+            if bad:
+                out.message = (f"{ext.who()} published invalid estimates: the controller rejected "
+                               f"/heli/disturbance/estimate ({bad}) and had none for step {m.group(1)} "
+                               f"(t = {m.group(2)} s) within {m.group(3)} s (its log: {log})")
+            else:
+                out.message = (f"{ext.who()} stopped answering: no command for step {m.group(1)} "
+                               f"(t = {m.group(2)} s) within {m.group(3)} s because the controller waits for "
+                               f"/heli/disturbance/estimate of that step (its log: {log})")
+            return
+
+
 def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[str, str], domain: int,
               interrupted: list, on_progress: Callable[[float, float], None] | None = None,
-              commands: dict[str, list[str]] | None = None) -> RunOutcome:
+              commands: dict[str, list[str]] | None = None,
+              external: dict[str, ExternalNode] | None = None) -> RunOutcome:
     """Run the five nodes with ``params`` until the plant ends the run; the bag lands in ``bag_folder``.
 
-    ``commands`` replaces a node's executable (name -> command). ``interrupted`` is a list
-    that a signal handler appends to. Every process is stopped before this returns.
+    ``commands`` replaces a node's executable (name -> command). ``external`` replaces a
+    node by a user's process (role -> ExternalNode; docs/CONTRACT.md). ``interrupted`` is a
+    list that a signal handler appends to. Every process is stopped before this returns.
     """
+    external = external or {}
+    guard = None
     out = RunOutcome(mode=mode, folder=bag_folder)
     logs.mkdir(parents=True, exist_ok=True)
     nodes = NodeProcesses(logs, env)
@@ -160,8 +348,20 @@ def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[s
     t0 = time.monotonic()
     try:
         for name in NODES:
-            nodes.start(name, params, (commands or {}).get(name))
+            if name in external:
+                ext = external[name]
+                xenv = external_environment(env, ext, params)
+                try:
+                    nodes.start_external(name, ext.words(xenv), xenv)
+                except (OSError, ValueError) as exc:
+                    out.status, out.message = "failed", f"{ext.who()} could not be started: {exc}"
+                    return out
+            else:
+                nodes.start(name, params, (commands or {}).get(name))
         watcher = StatusWatcher(domain)
+        if external:
+            guard = ExternalGuard(watcher.node, external)
+        qos_checked = False
         plant = nodes.procs["plant"]
         plant_code = None
         while True:
@@ -172,6 +372,15 @@ def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[s
             if interrupted:
                 out.status, out.message = "interrupted", "interrupted by the user (Ctrl-C)"
                 break
+            if guard is not None:
+                if not qos_checked and st is not None and st.state == 0:
+                    qos_checked = True
+                    out.warnings.extend(guard.qos_warnings())
+                why = guard.check(st, nodes)
+                if why:
+                    out.status, out.message = "failed", why
+                    guard.end_run(nodes, st, why, bag_folder, interrupted)
+                    break
             dead = nodes.dead(exclude=("plant",))
             if dead and plant.poll() is None:
                 n, code = dead[0]
@@ -208,4 +417,6 @@ def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[s
         out.node_errors.append(f"node 'recorder' ended with {signal_name(rec.returncode)}: "
                                f"{last_error_line(nodes.log('recorder'))}")
     out.wall = out.wall or (time.monotonic() - t0)
+    if external:
+        explain_external(out, external, nodes, started=st is not None)
     return out

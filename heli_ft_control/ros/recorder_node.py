@@ -70,11 +70,12 @@ class RecorderNode(HeliNode):
             except OSError as exc:
                 raise ConfigError(f"parameter 'config_file': cannot read {v['config_file']}: {exc}") from None
         meta = {"package": "heli_ft_control", "version": __version__, "git_commit": v["git_commit"] or "unknown",
-                "controller_mode": v["controller_mode"], "seed": str(v["seed"]), "duration": repr(v["duration"]),
+                "controller_mode": v["controller_mode"], "label": v["controller_mode"] or self.folder.name,
+                "seed": str(v["seed"]), "duration": repr(v["duration"]),
                 "control_period": repr(v["control_period"]), "realtime": str(v["realtime"]).lower(),
                 "config_file": v["config_file"], "config_yaml": text}
         self.writer.add_metadata("heli_ft_control", meta)
-        self.writer.custom.update({k: meta[k] for k in ("controller_mode", "seed", "git_commit", "version")})
+        self.writer.custom.update({k: meta[k] for k in ("controller_mode", "label", "seed", "git_commit", "version")})
 
     def _register(self, topic: str, ros_type: str) -> None:
         infos = self.get_publishers_info_by_topic(topic)
@@ -92,7 +93,8 @@ class RecorderNode(HeliNode):
         return cb
 
     def _check_ready(self) -> None:
-        if all(self.count_publishers(t) >= 1 for t in topics.RECORDED if t != topics.GUARD):
+        # the guard and the diagnostics are optional for a controller (docs/CONTRACT.md)
+        if all(self.count_publishers(t) >= 1 for t in topics.RECORDED if t not in topics.OPTIONAL):
             for topic, ros_type in topics.RECORDED.items():
                 self._register(topic, ros_type)
             self._ready_timer.cancel()

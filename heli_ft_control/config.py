@@ -128,6 +128,8 @@ SCHEMA: dict[str, list[Param]] = {
         _p("estimate_limit", [1e6, 1e6, 1e6, 1e6], "mixed",
            "FT+DO: clip of the fed-forward |dF| m/s^2, |dF'| m/s^3, |dF''| m/s^4, |dM| rad/s^2", 1e-6, 1e9),
         _p("feedforward_order", 2, "-", "FT+DO: derivatives of dF fed forward (0, 1, 2)", 0, 2),
+        _p("plugin", "", "-", "controller plugin 'pkg.module:Class' or a registered law run instead of 'mode' "
+           "(empty = the built-in law of 'mode'; docs/CONTRACT.md)"),
     ],
     "recorder": [
         _p("output_dir", "bags", "-", "folder the run folder is created in"),

@@ -32,8 +32,7 @@ def _labelled_rows(text: str, comp: dict, n_builtin: int) -> str:
         for label, r in others.items():
             row = f"  {label:<14}" + "".join(f"{r['metrics'][ax][metric]:>11.4f}" for ax in AXES)
             if r["status"] != "finished":
-                row += (f"   {r['status'].upper()}: bag ends at t = {r['end_time']:.3f} s"
-                        + (f" ({r['reason']})" if r["reason"] else ""))
+                row += f"   {r['status'].upper()}: bag ends at t = {r['end_time']:.3f} s"
             out.append(row)
     return "\n".join(out + lines[len(METRICS) * block:])
 

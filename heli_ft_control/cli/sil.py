@@ -260,7 +260,11 @@ def main(argv: list[str] | None = None) -> int:
         try:
             runs.append(read_run(oc.folder))
         except BagError as exc:
-            bag_errors.append(f"{oc.mode}: {exc}")
+            if oc.status == "failed" and oc.sim == 0:     # failed before the first step: nothing to compare
+                print(f"sil: {oc.mode}: the bag holds no steps (the run failed before the first one): {exc}",
+                      file=sys.stderr)
+            else:
+                bag_errors.append(f"{oc.mode}: {exc}")
     for e in bag_errors:
         print(f"sil: bag check failed: {e}", file=sys.stderr)
     if runs:

@@ -287,7 +287,8 @@ def _last_line_with(log: Path, word: str) -> str:
         lines = [ln.strip() for ln in log.read_text(errors="replace").splitlines() if word in ln]
     except OSError:
         return ""
-    return lines[-1][:300] if lines else ""
+    # without rclpy's log prefix "[WARN] [time] [node]: "
+    return re.sub(r"^(\[[^\]]*\] ){2}\[[^\]]*\]: ", "", lines[-1])[:300] if lines else ""
 
 
 def explain_external(out: RunOutcome, external: dict[str, ExternalNode], nodes: "NodeProcesses",

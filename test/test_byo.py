@@ -60,9 +60,9 @@ def test_example_node_flies_the_scenario_in_lockstep(scenario):
     bag = read_run(batch / "pd")
     assert bag.status == "finished"
     assert len(bag.step) == 6001 and list(bag.step) == list(range(6001))
-    # lockstep: exactly one command per step 0..5999, stamped like its state
+    # lockstep: exactly one command per state 0..6000 (the last one is not applied), stamped like it
     cmd = bag.series[topics.COMMAND]
-    assert np.array_equal(np.round(cmd["t"] / bag.control_period).astype(int), np.arange(6000))
+    assert np.array_equal(np.round(cmd["t"] / bag.control_period).astype(int), np.arange(6001))
     assert bag.rejected_commands == 0 and bag.late_commands == 0
     m = bag.meta
     assert m["label"] == "pd" and m["controller_mode"] == "pd"

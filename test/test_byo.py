@@ -201,3 +201,21 @@ def test_bad_external_arguments_start_nothing(tmp_path, graph_env):
         assert res.returncode == 2, (args, res.stderr)
         assert what in res.stderr, (args, res.stderr)
     assert not (tmp_path / "bags").exists()
+
+
+def test_table_has_a_row_for_a_run_without_a_builtin_mode(tmp_path):
+    """A bag recorded by a hand-started recorder (no controller_mode) is labelled by its folder."""
+    from heli_ft_control.analysis.report import comparison, console_table
+    from heli_ft_control.bag.read import RunData
+    t = np.arange(5) * 0.005
+    pos = np.zeros((5, 3))
+    runs = []
+    for name, meta in (("ft", {"controller_mode": "ft", "label": "ft"}), ("by-hand", {})):
+        runs.append(RunData(path=tmp_path / name, meta=meta, control_period=0.005, mode=meta.get("controller_mode", ""),
+                            seed=0, t=t, step=np.arange(5), position=pos + (name == "by-hand"), velocity=pos,
+                            euler=pos, omega=pos, reference=pos, status="finished"))
+    text = console_table(comparison(runs))
+    lines = text.splitlines()
+    assert sum(ln.startswith("  FT ") for ln in lines) == len(METRICS)
+    rows = [ln for ln in lines if ln.startswith("  by-hand ")]
+    assert len(rows) == len(METRICS) and rows[0].split()[1:] == ["1.0000"] * 3

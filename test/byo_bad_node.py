@@ -4,6 +4,7 @@
     byo_bad_node.py die STEPS        answers STEPS states, then exits with code 3
     byo_bad_node.py nan STEPS        answers STEPS states, then publishes NaN
     byo_bad_node.py stall STEPS      answers STEPS states, then stays up but publishes nothing
+    byo_bad_node.py volatile         answers every state, but publishes VOLATILE (not recordable)
 
 Its role (controller or observer) comes from HELI_ROLE, as sil sets it. A controller
 answers with hover trim (zeros), an observer with zero estimates: enough for a few steps.
@@ -35,10 +36,11 @@ class Bad(Node):
         super().__init__("bad_" + os.environ.get("HELI_ROLE", "controller"))
         self.role = os.environ.get("HELI_ROLE", "controller")
         self.how, self.steps, self.answered = how, steps, 0
+        qos = SUB if how == "volatile" else PUB
         if self.role == "controller":
-            self.pub = self.create_publisher(ActuatorCommand, "/heli/actuator_cmd", PUB)
+            self.pub = self.create_publisher(ActuatorCommand, "/heli/actuator_cmd", qos)
         else:
-            self.pub = self.create_publisher(DisturbanceEstimate, "/heli/disturbance/estimate", PUB)
+            self.pub = self.create_publisher(DisturbanceEstimate, "/heli/disturbance/estimate", qos)
         self.ready = self.create_publisher(String, "/heli/ready", LATCHED)
         self.create_subscription(HeliState, "/heli/state", self.on_state, SUB)
         self.timer = self.create_timer(0.05, self.check, clock=Clock(clock_type=ClockType.STEADY_TIME))

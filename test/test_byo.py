@@ -192,6 +192,14 @@ def test_external_observer_that_publishes_nan(tmp_path, graph_env):
     _assert_readable(folder, "step 20")
 
 
+def test_external_node_with_volatile_qos_is_warned_about(tmp_path, graph_env):
+    res, wall, folder = _bad_run(tmp_path, graph_env, "controller", "volatile")
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "warning: external controller 'bad'" in res.stdout and "durability VOLATILE" in res.stdout
+    bag = read_run(folder)
+    assert bag.status == "finished" and topics.COMMAND not in bag.series     # not recorded, as warned
+
+
 def test_bad_external_arguments_start_nothing(tmp_path, graph_env):
     for args, what in ((["--controller-node", "no-such-command-xyz"], "not an executable"),
                        (["--controller-node", "'unbalanced"], "No closing quotation"),

@@ -96,7 +96,9 @@ class RecorderNode(HeliNode):
         # the guard and the diagnostics are optional for a controller (docs/CONTRACT.md)
         if all(self.count_publishers(t) >= 1 for t in topics.RECORDED if t not in topics.OPTIONAL):
             for topic, ros_type in topics.RECORDED.items():
-                self._register(topic, ros_type)
+                # diagnostics without a publisher yet are registered with their first message
+                if topic != topics.DIAGNOSTICS or self.count_publishers(topic) >= 1:
+                    self._register(topic, ros_type)
             self._ready_timer.cancel()
             self.announce_ready()
 

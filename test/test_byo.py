@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.graph     # nearly every test here starts a graph (conftest: -m "not graph")
+
 from graph_util import batch_of, exe, run_sil, short_config
 from heli_ft_control import topics
 from heli_ft_control.bag.read import read_metadata, read_run

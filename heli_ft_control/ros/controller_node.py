@@ -1,4 +1,5 @@
-"""``controller`` node: FT+DO / FT / BS (parameter ``mode``) -> /heli/actuator_cmd.
+"""``controller`` node: FT+DO / FT / BS (parameter ``mode``), or a controller plugin
+(parameter ``plugin`` = "pkg.module:Class", docs/CONTRACT.md) -> /heli/actuator_cmd.
 
 Step k uses state_k, ref_k and (when the law uses it, FT+DO) estimate_k, matched by stamp, in step order.
 A guard that fires (attitude, thrust) publishes diagnostics with guard_tripped and the
@@ -17,6 +18,7 @@ from heli_sim.errors import Diverged
 
 from heli_ft_control import topics
 from heli_ft_control.config import controller_config_from, model_from
+from heli_ft_control.errors import ConfigError
 from heli_ft_control.control.controllers import MODE_CODES
 from heli_ft_control.control.plugins import load_controller
 from heli_ft_control.records import VehicleState
@@ -32,8 +34,14 @@ class ControllerNode(HeliNode):
     def __init__(self) -> None:
         super().__init__("controller")
         self.mode = self.values["mode"]
-        self.controller = load_controller(self.mode)
-        self.controller.reset(model_from(self.values), controller_config_from(self.values), self.dt)
+        self.plugin = self.values["plugin"]      # docs/CONTRACT.md: a plugin instead of the law of mode
+        try:
+            self.controller = load_controller(self.plugin or self.mode)
+            self.controller.reset(model_from(self.values), controller_config_from(self.values), self.dt)
+        except ConfigError as exc:
+            raise ConfigError(f"parameter 'plugin': {exc}") from None
+        except Exception as exc:  # noqa: BLE001 - the user's code: say whose and what
+            raise ConfigError(f"parameter 'plugin': {self.plugin!r} failed to reset: {type(exc).__name__}: {exc}") from None
         self.states: dict[int, tuple] = {}
         self.refs: dict[int, tuple] = {}
         self.ests: dict[int, tuple] = {}
@@ -43,7 +51,7 @@ class ControllerNode(HeliNode):
         self.diag_pub = self.create_publisher(ControllerDiagnostics, topics.DIAGNOSTICS, LOCKSTEP_QOS)
         self.guard_pub = self.create_publisher(RunStatus, topics.GUARD, LATCHED_QOS)
         self._dt_ns = self.dt_ns
-        self._mode_code = MODE_CODES[self.mode]
+        self._mode_code = 255 if self.plugin else MODE_CODES[self.mode]
         self._read_state = CdrReader("heli_msgs/msg/HeliState")
         self._read_ref = CdrReader("heli_msgs/msg/TrajectoryReference")
         self._read_est = CdrReader("heli_msgs/msg/DisturbanceEstimate")
@@ -114,8 +122,10 @@ class ControllerNode(HeliNode):
                 return
             t_ns = k * self._dt_ns
             self.cmd_pub.publish(command_cdr(self._cmd_cdr, t_ns, command))
-            self.diag_pub.publish(diagnostics_cdr(self._diag_cdr, t_ns, self._mode_code, self.controller.diagnostics,
-                                                  self.rejected))
+            diag_values = getattr(self.controller, "diagnostics", None)
+            if not (isinstance(diag_values, dict) and "e1" in diag_values):
+                diag_values = None        # a plugin without the built-in laws' diagnostics
+            self.diag_pub.publish(diagnostics_cdr(self._diag_cdr, t_ns, self._mode_code, diag_values, self.rejected))
             self.next_k += 1
             self.ests.pop(k - 1, None)
 

@@ -178,8 +178,16 @@ def command_cdr(enc: CdrEncoder, stamp_ns: int, u) -> bytes:
     return enc.encode(stamp_ns, *np.asarray(u, dtype=float).tolist())
 
 
-def diagnostics_cdr(enc: CdrEncoder, stamp_ns: int, mode: int, d: dict, rejected: int) -> bytes:
-    """ControllerDiagnostics of a step whose guard did not fire (empty guard_reason)."""
+_NO_DIAGNOSTICS = {"thrust": 0.0, "thrust_rate": 0.0, "thrust_accel": 0.0, "e1": (0.0,) * 3, "e2": (0.0,) * 3,
+                   "e3": (0.0,) * 3, "e4": (0.0,) * 3, "e_yaw": 0.0, "e_yaw_rate": 0.0, "xi2": (0.0,) * 3,
+                   "xi3": (0.0,) * 3, "xi4": (0.0,) * 3, "xi2_yaw": 0.0, "transition_moment": (0.0,) * 3,
+                   "saturated": False}
+
+
+def diagnostics_cdr(enc: CdrEncoder, stamp_ns: int, mode: int, d: dict | None, rejected: int) -> bytes:
+    """ControllerDiagnostics of a step whose guard did not fire (empty guard_reason); ``d``
+    None (a plugin without the built-in laws' diagnostics) gives zeros."""
+    d = _NO_DIAGNOSTICS if d is None else d
     return enc.encode(stamp_ns, mode, float(d["thrust"]), float(d["thrust_rate"]), float(d["thrust_accel"]),
                       *d["e1"], *d["e2"], *d["e3"], *d["e4"], float(d["e_yaw"]), float(d["e_yaw_rate"]),
                       *d["xi2"], *d["xi3"], *d["xi4"], float(d["xi2_yaw"]), *d["transition_moment"],

@@ -3,7 +3,6 @@ controller node's plugin parameter, the example package, and misbehaving user no
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import time

@@ -42,7 +42,9 @@ setup: $(VENV_STAMP)
 $(BUILD_STAMP): $(VENV_STAMP) $(BUILD_INPUTS)
 	$(WS) colcon --log-base log build --paths . msg_defs examples/heli_example_controller --event-handlers console_direct- \
 		--cmake-args -DPython3_EXECUTABLE=$(ROOT)/$(VENV)/bin/python -DBUILD_TESTING=OFF
-	# compile the numba kernels into their cache once, so no node or first run pays for it
+	# compile the numba kernels into their cache once, so no node or first run pays for it;
+	# numba keys its cache by source path: warm the installed copy (the nodes) and the tree
+	$(WS) cd /tmp && python -P -m heli_ft_control.sim.warm
 	$(WS) python -m heli_ft_control.sim.warm
 	@touch $@
 

@@ -1,0 +1,62 @@
+"""``study SPEC.yaml [--out DIR] [--jobs K] [--scheduler ADDRESS] [--resume]``: sweeps x seeds x controllers.
+
+No rclpy. Runs every point of the spec that is not on disk yet (locally in ``--jobs``
+processes, or on a Dask cluster with ``--scheduler tcp://HOST:PORT``), then writes
+runs.parquet, runs.csv, summary.md, summary.json and figures to the study folder.
+Exit status: 0 done, 2 bad spec or study folder, 130 interrupted (resume with --resume).
+Format and definitions: docs/STUDY.md.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+from heli_ft_control.errors import ConfigError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="study", description="Parameter sweeps x seed sets x controllers with paired "
+                                 "statistics; resumable; locally or on a Dask cluster.")
+    ap.add_argument("spec", help="study spec (YAML; docs/STUDY.md)")
+    ap.add_argument("--out", default=None, help="study folder (default: studies/out/<spec name>)")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="local worker processes (default: all cores)")
+    ap.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="run on the Dask cluster of this scheduler (tcp://HOST:PORT) instead of local processes")
+    ap.add_argument("--resume", action="store_true", help="continue the study in --out: run only what is missing")
+    ap.add_argument("--no-figures", action="store_true", help="tables and summary only")
+    ap.add_argument("--progress", choices=("auto", "always", "never"), default="auto",
+                    help="progress bar on stderr (auto: only on a terminal)")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    if args.jobs < 1:
+        ap.error(f"--jobs must be >= 1, got {args.jobs}")
+    from heli_ft_control.analysis.study import finish, load_spec, run_study
+    try:
+        study = load_spec(args.spec)
+        out = Path(args.out) if args.out else Path("studies") / "out" / study.name
+        t0 = time.perf_counter()
+        rows = run_study(study, out, jobs=args.jobs, scheduler=args.scheduler, resume=args.resume,
+                         progress=args.progress)
+    except ConfigError as exc:
+        print(f"study: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"\nstudy: interrupted; finished runs are in {out}/runs; continue with --resume", file=sys.stderr)
+        return 130
+    wall = time.perf_counter() - t0
+    files = finish(study, rows, out, figures=not args.no_figures)
+    n_div = sum(r["diverged"] for r in rows)
+    print(f"{len(rows)} runs ({n_div} diverged); {wall:.1f} s wall for the runs; wrote {len(files)} files to {out}")
+    print(f"summary: {out / 'summary.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -6,12 +6,42 @@ import io
 import json
 from pathlib import Path
 
+import numpy as np
+
 from heli_ft_control.bag.read import RunData
 from heli_ft_control.metrics import AXES, CONTROLLER_LABELS, METRIC_LABELS, METRICS, PAPER_TABLE2, format_table, ordering_holds, tracking_metrics
+from heli_ft_control.metrics import CHANNELS, control_effort, flat_metrics, run_metrics as extended_run_metrics
 
 
 def run_metrics(run: RunData) -> dict:
     return tracking_metrics(run.t, run.position, run.reference)
+
+
+def switch_time_of(run: RunData) -> float:
+    """The reference switch time of the run's embedded parameter file (the default if absent or unreadable)."""
+    from heli_ft_control.control.reference import ReferenceConfig
+    default = ReferenceConfig().switch_time
+    try:
+        import yaml
+    except ImportError:   # evaluate works without PyYAML: the default then applies
+        return default
+    try:
+        doc = yaml.safe_load(run.meta.get("config_yaml", "")) or {}
+        value = ((doc.get("reference") or doc.get("/reference") or {}).get("ros__parameters") or {}).get("switch_time")
+        return float(value) if value is not None else default
+    except (yaml.YAMLError, AttributeError, TypeError, ValueError):
+        return default
+
+
+def extended_metrics(run: RunData) -> dict:
+    """The study's metric row of a bag (metrics.run_metrics: error norm, settling, effort, chattering)."""
+    cmd = run.series.get("/heli/actuator_cmd")
+    u = np.column_stack([cmd[f] for f in CHANNELS]) if cmd is not None else np.zeros((0, 4))
+    div = run.status == "diverged"
+    end = run.status_sim_time if np.isfinite(run.status_sim_time) else (float(run.t[-1]) if len(run.t) else 0.0)
+    return flat_metrics(extended_run_metrics(run.t, run.position, run.reference, u, run.control_period,
+                                             switch_time_of(run), end if div else None,
+                                             run.status_reason if div else ""))
 
 
 def run_label(run: RunData) -> str:
@@ -29,9 +59,8 @@ def comparison(runs: list[RunData]) -> dict:
         diag = run.series.get("/heli/controller/diagnostics")
         effort = {}
         if cmd is not None and len(cmd["t"]) > 1:
-            for f in ("collective", "longitudinal", "lateral", "pedal"):
-                v = cmd[f]
-                effort[f] = float(((v[1:] ** 2 + v[:-1] ** 2) / 2 * (cmd["t"][1:] - cmd["t"][:-1])).sum())
+            for f in CHANNELS:   # int u^2 dt of the held command, as in metrics.control_effort
+                effort[f] = control_effort(cmd[f], run.control_period)
         out[label] = {
             "path": str(run.path), "mode": run.mode, "seed": run.seed, "status": run.status,
             "reason": run.status_reason, "end_time": float(run.t[-1]) if len(run.t) else 0.0,
@@ -39,7 +68,7 @@ def comparison(runs: list[RunData]) -> dict:
             "saturated_steps": int(diag["saturated"].sum()) if diag is not None else 0,
             "guard_trips": int(diag["guard_tripped"].sum()) if diag is not None else 0,
             "rejected_commands": run.rejected_commands, "late_commands": run.late_commands,
-            "messages": run.counts,
+            "messages": run.counts, "extended": extended_metrics(run),
         }
     return out
 
@@ -93,3 +122,16 @@ def write_tables(comp: dict, out: Path) -> list[Path]:
     files[1].write_text(csv_table(comp))
     files[2].write_text(json.dumps(comp, indent=1))
     return files
+
+
+def extended_table(comp: dict) -> str:
+    """Console table of the study metrics of the bags: ITAE of ||e||, settling, effort, chattering."""
+    cols = [("norm_itae", "ITAE|e|", ".3f"), ("norm_settling_time", "settle s", ".2f")]
+    cols += [(f"{ch}_{k}", f"{ch[:3]} {lab}", fmt) for ch in CHANNELS
+             for k, lab, fmt in (("effort", "u2dt", ".3g"), ("tv_rate", "TV/s", ".3g"), ("hf_share", ">10Hz", ".3f"))]
+    lines = [f"{'run':<14}" + "".join(f"{lab:>11}" for _, lab, _ in cols)]
+    for label, r in comp.items():
+        ext = r.get("extended", {})
+        lines.append(f"{CONTROLLER_LABELS.get(r['mode'], label)[:14]:<14}"
+                     + "".join(f"{format(ext[c], fmt) if c in ext else '-':>11}" for c, _, fmt in cols))
+    return "\n".join(lines)

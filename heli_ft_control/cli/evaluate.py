@@ -17,7 +17,7 @@ import numpy as np
 from heli_ft_control import topics
 from heli_ft_control.bag.read import RunData, read_run
 from heli_ft_control.errors import BagError
-from heli_ft_control.analysis.report import comparison, console_table, write_tables
+from heli_ft_control.analysis.report import comparison, console_table, extended_table, write_tables
 
 CHANNELS = ("dF_x", "dF_y", "dF_z", "dM_x", "dM_y", "dM_z")
 
@@ -82,6 +82,8 @@ def main(argv: list[str] | None = None) -> int:
     comp = comparison(runs)
     files = write_tables(comp, out)
     print(console_table(comp))
+    print("\nerror norm, settling (band 0.1 m after the switch), effort int u^2 dt, chattering (docs/STUDY.md):")
+    print(extended_table(comp))
     acc = {}
     for label, run in zip(comp, runs):
         a = observer_accuracy(run, args.band_force, args.band_moment)

@@ -38,6 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.jobs < 1:
         ap.error(f"--jobs must be >= 1, got {args.jobs}")
     from heli_ft_control.analysis.study import finish, load_spec, run_study
+    out = None
     try:
         study = load_spec(args.spec)
         out = Path(args.out) if args.out else Path("studies") / "out" / study.name
@@ -48,7 +49,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"study: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"\nstudy: interrupted; finished runs are in {out}/runs; continue with --resume", file=sys.stderr)
+        where = f" in {out}/runs" if out is not None else ""
+        print(f"\nstudy: interrupted; finished runs are on disk{where}; continue with --resume", file=sys.stderr)
         return 130
     wall = time.perf_counter() - t0
     files = finish(study, rows, out, figures=not args.no_figures)

@@ -70,6 +70,17 @@ def read_table(out: Path):
     return pq.read_table(out / "runs.parquet")
 
 
+def identical(a, b) -> bool:
+    """Same schema and the very same values (NaN equal to NaN; no tolerance)."""
+    if a.schema != b.schema or a.num_rows != b.num_rows:
+        return False
+    for col in a.column_names:
+        for x, y in zip(a.column(col).to_pylist(), b.column(col).to_pylist()):
+            if not (x == y or (isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y))):
+                return False
+    return True
+
+
 def same(a, b) -> bool:
     if isinstance(a, float) and isinstance(b, float):
         return (math.isnan(a) and math.isnan(b)) or abs(a - b) <= 1e-12 * max(1.0, abs(b))
@@ -173,7 +184,7 @@ def test_killed_study_resumes_to_the_uninterrupted_table(baseline, tmp_path, sig
     res = subprocess.run(study_cmd(spec, out, "--jobs", "2", "--resume"), capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     assert f"{on_disk} on disk, {60 - on_disk} to run" in res.stdout
-    assert read_table(out).equals(read_table(ref))
+    assert identical(read_table(out), read_table(ref))
     assert (out / "summary.json").read_text() == (ref / "summary.json").read_text()
     assert (out / "runs.csv").read_text() == (ref / "runs.csv").read_text()
 
@@ -188,7 +199,7 @@ def test_dask_local_cluster_gives_the_local_results(baseline, tmp_path):
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         rows = run_study(study, out, scheduler=cluster.scheduler_address, progress="never", log=lambda *a: None)
     finish(study, rows, out, figures=False)
-    assert read_table(out).equals(read_table(ref))
+    assert identical(read_table(out), read_table(ref))
     assert (out / "summary.json").read_text() == (ref / "summary.json").read_text()
 
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -76,3 +77,68 @@ def test_run_metrics_row_and_divergence():
     div = flat_metrics(run_metrics(t, pos, ref, u, DT, 7.0, diverged_time=9.5, diverged_reason="roll 86 deg"))
     assert div["diverged"] is True and div["divergence_time"] == 9.5 and div["divergence_reason"] == "roll 86 deg"
     assert math.isnan(div["x_settling_time"]) and math.isnan(div["norm_settling_time"])
+
+
+def test_evaluate_reports_the_study_metrics_of_a_bag(tmp_path, repo):
+    """A closed-loop run written as a bag (states, references, commands, embedded parameter file with a
+    non-default switch time): evaluate's extended metrics equal metrics.run_metrics of the run itself."""
+    from dataclasses import replace
+
+    from ament_index_python.packages import get_package_share_directory
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    from heli_ft_control import topics
+    from heli_ft_control.analysis.report import comparison
+    from heli_ft_control.bag.msgdefs import full_msgdef
+    from heli_ft_control.bag.read import read_run
+    from heli_ft_control.bag.write import BagWriter
+    from heli_ft_control.config import load_run_config, read_param_file, write_param_file
+    from heli_ft_control.sim.closed_loop import run
+
+    params = tmp_path / "params.yaml"
+    write_param_file(read_param_file(repo / "config" / "scenario.yaml"), {"reference": {"switch_time": 6.0}}, params)
+    cfg = replace(load_run_config(params), duration=7.5)
+    res = run(cfg, "ft", record=True)
+    assert res.diverged is None and res.command.shape == (len(res.t) - 1, 4)
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    share = Path(get_package_share_directory("heli_msgs")) / "msg"
+    types = {}
+    for f in share.glob("*.msg"):
+        types.update(get_types_from_msg(f.read_text(), f"heli_msgs/msg/{f.stem}"))
+    store.register(types)
+    State, Ref, Cmd = (store.types[f"heli_msgs/msg/{n}"] for n in ("HeliState", "TrajectoryReference", "ActuatorCommand"))
+    Header, Time = store.types["std_msgs/msg/Header"], store.types["builtin_interfaces/msg/Time"]
+    w = BagWriter(tmp_path / "bag")
+    for topic in (topics.STATE, topics.REFERENCE, topics.COMMAND):
+        w.add_topic(topic, topics.RECORDED[topic], full_msgdef(topics.RECORDED[topic]))
+    w.add_metadata("heli_ft_control", {"control_period": repr(cfg.control_period), "controller_mode": "ft",
+                                       "seed": "0", "config_yaml": params.read_text()})
+    z3 = np.zeros(3)
+    dt_ns = int(round(cfg.control_period * 1e9))
+    for k in range(len(res.t)):
+        sec, ns = divmod(k * dt_ns, 1_000_000_000)
+        hdr = Header(stamp=Time(sec=sec, nanosec=ns), frame_id="ned")
+        st = State(header=hdr, step=k, position=res.position[k], velocity=z3, euler=z3, angular_velocity=z3,
+                   flapping=np.zeros(2), rejected_commands=0, late_commands=0)
+        rf = Ref(header=hdr, position=res.reference[k], velocity=z3, acceleration=z3, jerk=z3, snap=z3, yaw=0.0,
+                 yaw_rate=0.0, yaw_acceleration=0.0)
+        w.write(topics.STATE, store.serialize_cdr(st, "heli_msgs/msg/HeliState"), k * dt_ns)
+        w.write(topics.REFERENCE, store.serialize_cdr(rf, "heli_msgs/msg/TrajectoryReference"), k * dt_ns)
+        if k < len(res.command):
+            u = res.command[k]
+            cm = Cmd(header=hdr, collective=u[0], longitudinal=u[1], lateral=u[2], pedal=u[3])
+            w.write(topics.COMMAND, store.serialize_cdr(cm, "heli_msgs/msg/ActuatorCommand"), k * dt_ns)
+    w.close()
+
+    got = next(iter(comparison([read_run(tmp_path / "bag")]).values()))["extended"]
+    want = flat_metrics(run_metrics(res.t, res.position, res.reference, res.command, cfg.control_period, 6.0))
+    assert list(got) == metric_columns()
+    for col in metric_columns():
+        a, b = got[col], want[col]
+        if not isinstance(b, float):
+            assert a == b, col
+        elif math.isnan(b):
+            assert math.isnan(a), col
+        else:
+            assert a == pytest.approx(b, rel=1e-12, abs=1e-15), col

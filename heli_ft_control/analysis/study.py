@@ -480,13 +480,19 @@ def _progress(total: int, initial: int, diverged: int, mode: str):
     return bar
 
 
+def _ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the study process, which stops after the running tasks."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _iter_local(todo: list[Point], jobs: int):
     if jobs <= 1:
         for p in todo:
             yield p, _execute(p)
         return
     from concurrent.futures import ProcessPoolExecutor, as_completed
-    pool = ProcessPoolExecutor(max_workers=jobs)
+    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_ignore_sigint)
     try:
         futs = {pool.submit(_execute, p): p for p in todo}
         for fut in as_completed(futs):

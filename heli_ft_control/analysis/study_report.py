@@ -147,10 +147,13 @@ def _heatmap(ax, grid, xs, ys, title, vmin=None, vmax=None, cmap="viridis", fmt=
     im = ax.imshow(grid, origin="lower", aspect="auto", cmap=cmap, vmin=vmin, vmax=vmax)
     ax.set_xticks(range(len(xs)), [_label(v) for v in xs], rotation=30, fontsize=7)
     ax.set_yticks(range(len(ys)), [_label(v) for v in ys], fontsize=7)
+    lo, hi = im.get_clim()
     for i in range(grid.shape[0]):
         for j in range(grid.shape[1]):
             if np.isfinite(grid[i, j]):
-                ax.text(j, i, format(grid[i, j], fmt), ha="center", va="center", fontsize=7, color="w")
+                light = hi > lo and (grid[i, j] - lo) / (hi - lo) > 0.6
+                ax.text(j, i, format(grid[i, j], fmt), ha="center", va="center", fontsize=7,
+                        color="k" if light else "w")
     ax.set_title(title, fontsize=9)
     return im
 
@@ -208,11 +211,22 @@ def draw_figures(study, rows: list[dict], summary: dict, out: Path) -> list[Path
         elif len(study.sweep_names) == 1:
             n = study.sweep_names[0]
             order = list(range(len(study.cells)))
+            numeric = all(isinstance(study.cells[i][n], (int, float)) and not isinstance(study.cells[i][n], bool)
+                          for i in order)
+            if numeric:
+                order.sort(key=lambda i: study.cells[i][n])
             xs = [study.cells[i][n] for i in order]
-            numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in xs)
             xpos = xs if numeric else list(range(len(xs)))
             pairs = [p for p in PAIRS if p[0] in study.controllers and p[1] in study.controllers]
-            fig, axs = plt.subplots(1, 1 + bool(pairs and col in study.compare), figsize=(11, 4), squeeze=False)
+            has_ratio = bool(pairs and col in study.compare)
+            fig, axs = plt.subplots(1, 2 + has_ratio, figsize=(5.5 * (2 + has_ratio), 4), squeeze=False)
+            for c in study.controllers:
+                axs[0, -1].plot(xpos, [entries[(i, set_name)]["divergences"][c]["rate"] for i in order], marker="o",
+                                label=CONTROLLER_LABELS[c])
+            axs[0, -1].set_ylim(-0.05, 1.05)
+            axs[0, -1].set_title(f"divergence rate, seeds {set_name}", fontsize=9)
+            axs[0, -1].set_xlabel(n)
+            axs[0, -1].legend(fontsize=8)
             for c in study.controllers:
                 m = [entries[(i, set_name)]["medians"][c][col] for i in order]
                 med = np.array([v["median"] for v in m])
@@ -221,7 +235,7 @@ def draw_figures(study, rows: list[dict], summary: dict, out: Path) -> list[Path
             axs[0, 0].set_title(f"median {col} ({study.confidence:.0%} CI), seeds {set_name}", fontsize=9)
             axs[0, 0].set_xlabel(n)
             axs[0, 0].legend(fontsize=8)
-            if axs.shape[1] > 1:
+            if has_ratio:
                 for a, b in pairs:
                     p = [entries[(i, set_name)]["paired"][f"{a}_vs_{b}"][col] for i in order]
                     med = np.array([v["median_ratio"] for v in p])

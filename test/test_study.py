@@ -241,3 +241,13 @@ def test_committed_example_specs_are_valid(repo):
     for spec in specs:
         study = load_spec(spec)
         assert study.points and study.cells
+
+
+def test_unquoted_seed_ranges_are_ranges_not_base_60_integers(tmp_path, repo):
+    """YAML 1.1 would read 10:50 as 650; the spec reader keeps A:B a range."""
+    spec = tmp_path / "s.yaml"
+    spec.write_text(f"base: {repo / 'config' / 'scenario.yaml'}\nduration: 8.0\n"
+                    "seeds:\n  tuning: 10:13\n  heldout: 100:1000\n  one: 7\n")
+    study = load_spec(spec)
+    assert study.seed_sets == {"tuning": [10, 11, 12], "heldout": list(range(100, 1000)), "one": [7]}
+    assert len(study.points) == (3 + 900 + 1) * 3

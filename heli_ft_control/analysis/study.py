@@ -158,6 +158,18 @@ class Study:
         return split_dotted(dotted)[2]
 
 
+class _SpecLoader(yaml.SafeLoader):
+    """YAML 1.1 reads ``10:50`` as the base-60 integer 650; in a spec it is the seed range 10..49."""
+
+
+_INT = "tag:yaml.org,2002:int"
+_SpecLoader.yaml_implicit_resolvers = {k: [(tag, rx) for tag, rx in v if tag != _INT]
+                                       for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_SpecLoader.add_implicit_resolver(
+    _INT, re.compile(r"^(?:[-+]?0b[0-1_]+|[-+]?0[0-7_]+|[-+]?(?:0|[1-9][0-9_]*)|[-+]?0x[0-9a-fA-F_]+)$"),
+    list("-+0123456789"))
+
+
 def _where(path: Path, key: str) -> str:
     return f"study spec {path}: key '{key}': "
 
@@ -216,7 +228,7 @@ def load_spec(path: str | Path) -> Study:
     """Read and validate a study spec; build every cell's RunConfig and the run list. ConfigError names the key."""
     path = Path(path)
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = yaml.load(path.read_text(), Loader=_SpecLoader)
     except FileNotFoundError:
         raise ConfigError(f"study spec {path} does not exist") from None
     except yaml.YAMLError as exc:

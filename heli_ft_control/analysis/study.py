@@ -372,7 +372,11 @@ def load_spec(path: str | Path) -> Study:
 # --- one run --------------------------------------------------------------------------------------------------
 
 def _execute(point: Point) -> dict:
-    """Run one point and return its tidy row (plus '_wall_time'). The only place a run is executed."""
+    """Run one point and return its tidy row (plus '_wall_time'). The only place a run is executed.
+
+    record=True: the effort and chattering metrics need the command history. With the batch runner
+    ``heli_ft_control.sim.campaign.run`` this line becomes
+    ``res = campaign.run([point.cfg], [point.seed], [point.controller], keep_trajectories=True)[0].result``."""
     from heli_ft_control.sim.closed_loop import run
     t0 = time.perf_counter()
     res = run(point.cfg, point.controller, record=True)

@@ -414,7 +414,7 @@ def _fsync_dir(path: Path) -> None:
 def write_json_atomic(path: Path, doc: Any) -> None:
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "w", encoding="utf-8") as f:
-        json.dump(doc, f, allow_nan=True)
+        json.dump(doc, f, allow_nan=True, default=str)
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)

@@ -14,12 +14,14 @@ Measured, each on the same 600 points and the same number of processes:
   study     run_study + finish(figures=False): spec checks, metrics, one fsync'd file per run,
             progress bar, Parquet/CSV, summary with bootstraps
   dask      the same study through a 2-worker LocalCluster on 127.0.0.1 (dashboard off)
-overhead = study / bare - 1 (target < 10 %). Timings are wall clock and noisy on a shared machine.
+overhead = study / bare - 1 (target < 10 %), in wall time and in CPU time (this process plus its
+pool workers; far less sensitive than wall time to other load on a shared machine).
 """
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import platform
 import sys
 import tempfile
@@ -39,12 +41,18 @@ def _bare(task):
     return res.metrics
 
 
-def bare(points, jobs: int, record: bool) -> float:
+def cpu() -> float:
+    """CPU seconds of this process and of its reaped children (the pool workers, once shut down)."""
+    s, c = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return s.ru_utime + s.ru_stime + c.ru_utime + c.ru_stime
+
+
+def bare(points, jobs: int, record: bool) -> tuple[float, float]:
     tasks = [(p.cfg, p.controller, record) for p in points]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), cpu()
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         list(pool.map(_bare, tasks, chunksize=1))
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, cpu() - c0
 
 
 def main() -> int:
@@ -72,24 +80,25 @@ def main() -> int:
     # warm-up (imports, caches) outside the timings
     bare(study.points[:args.jobs], args.jobs, True)
 
-    t_bare = bare(study.points, args.jobs, True)
-    print(f"  bare batch runner (record=True):  {t_bare:7.1f} s  {n / t_bare:6.2f} runs/s")
-    t_nr = bare(study.points, args.jobs, False)
-    print(f"  bare batch runner (record=False): {t_nr:7.1f} s  {n / t_nr:6.2f} runs/s")
+    t_bare, c_bare = bare(study.points, args.jobs, True)
+    print(f"  bare batch runner (record=True):  {t_bare:7.1f} s  {n / t_bare:6.2f} runs/s  CPU {c_bare:.1f} s")
+    t_nr, c_nr = bare(study.points, args.jobs, False)
+    print(f"  bare batch runner (record=False): {t_nr:7.1f} s  {n / t_nr:6.2f} runs/s  CPU {c_nr:.1f} s")
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), cpu()
     rows = run_study(study, tmp / "local", jobs=args.jobs, progress="never", log=lambda *a: None)
     t_runs = time.perf_counter() - t0
     finish(study, rows, tmp / "local", figures=False)
-    t_study = time.perf_counter() - t0
+    t_study, c_study = time.perf_counter() - t0, cpu() - c0
     t1 = time.perf_counter()
     from heli_ft_control.analysis.study_report import draw_figures, summarize
     draw_figures(study, rows, summarize(study, rows), tmp / "local")
     t_fig = time.perf_counter() - t1
-    print(f"  study, local ({args.jobs} processes):   {t_study:7.1f} s  {n / t_study:6.2f} runs/s "
+    print(f"  study, local ({args.jobs} processes):   {t_study:7.1f} s  {n / t_study:6.2f} runs/s  CPU {c_study:.1f} s "
           f"(runs {t_runs:.1f} s, tables + summary {t_study - t_runs:.1f} s; figures {t_fig:.1f} s more)")
-    print(f"  study-layer overhead over the bare runner (record=True): {100 * (t_study / t_bare - 1):+.1f} %  "
-          f"(target < 10 %); over record=False: {100 * (t_study / t_nr - 1):+.1f} %")
+    print(f"  study-layer overhead over the bare runner (record=True): wall {100 * (t_study / t_bare - 1):+.1f} %, "
+          f"CPU {100 * (c_study / c_bare - 1):+.1f} % (target < 10 %); over record=False: wall "
+          f"{100 * (t_study / t_nr - 1):+.1f} %, CPU {100 * (c_study / c_nr - 1):+.1f} %")
 
     if not args.skip_dask:
         from dask.distributed import LocalCluster

@@ -4,7 +4,6 @@ No ROS graph: everything here is the in-process closed loop (marked ``study``)."
 from __future__ import annotations
 
 import math
-import os
 import signal
 import subprocess
 import sys

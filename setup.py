@@ -17,6 +17,7 @@ CONSOLE_SCRIPTS = {
     "sil": "heli_ft_control.cli.sil:main",
     "evaluate": "heli_ft_control.cli.evaluate:main",
     "replay": "heli_ft_control.cli.replay:main",
+    "bag-recover": "heli_ft_control.cli.bag_recover:main",
 }
 
 setup(

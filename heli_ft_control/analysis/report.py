@@ -40,6 +40,7 @@ def comparison(runs: list[RunData]) -> dict:
             "guard_trips": int(diag["guard_tripped"].sum()) if diag is not None else 0,
             "rejected_commands": run.rejected_commands, "late_commands": run.late_commands,
             "messages": run.counts,
+            "recovered": bool(run.recovery),      # read from an unclosed bag (recorder killed)
         }
     return out
 
@@ -52,6 +53,8 @@ def markdown_table(comp: dict) -> str:
     for label, r in comp.items():
         status = (f"diverged at t = {r['end_time']:.3f} s" if r["status"] == "diverged"
                   else r["status"] if r["status"] == "finished" else f"{r['status']} (ends at t = {r['end_time']:.3f} s)")
+        if r.get("recovered"):
+            status += ", recovered from an unclosed bag"
         paper = PAPER_TABLE2.get(r["mode"], {})
         lines.append(f"| {CONTROLLER_LABELS.get(r['mode'], label)} | {status} | "
                      + " | ".join(f"{r['metrics'][ax][m]:.4f}" for m in METRICS for ax in AXES)

@@ -1,7 +1,10 @@
 """Read a recorder bag (a rosbag2 MCAP run folder, or the .mcap itself) into arrays. No ROS.
 
 Uses rosbags' AnyReader; the message types come from the bag's own ros2msg schemas, so a
-bag is readable without the heli_msgs package installed.
+bag is readable without the heli_msgs package installed. A bag that was never closed (its
+recorder was killed: no summary, no metadata.yaml, maybe a torn last chunk) is read by
+streaming its complete records instead (bag/recover.py); the run is then marked
+``incomplete`` and ``RunData.recovery`` says how much was recovered.
 """
 from __future__ import annotations
 
@@ -41,6 +44,7 @@ class RunData:
     status_sim_time: float = float("nan")
     rejected_commands: int = 0
     late_commands: int = 0
+    recovery: str = ""                         # set when the bag was not closed: what was recovered
 
     @property
     def diverged(self) -> bool:
@@ -97,14 +101,53 @@ def _vec(msgs, name):
 
 def read_run(path: str | Path, control_period: float | None = None, topics_wanted=None) -> RunData:
     """Load one run. Raises BagError saying what is missing when the bag is not a run bag."""
+    from heli_ft_control.bag.recover import is_unclosed
+
+    path = _resolve(Path(path))
+    wanted = [t for t in topics.RECORDED if t != topics.CLOCK] if topics_wanted is None else list(topics_wanted)
+    if is_unclosed(path):
+        meta_all, msgs, counts, recovery = _read_unclosed(path, wanted)
+    else:
+        meta_all, msgs, counts = _read_closed(path, wanted)
+        recovery = ""
+    return _build_run(path, meta_all, msgs, counts, control_period, recovery)
+
+
+def _read_unclosed(path: Path, wanted: list[str]):
+    """Metadata, decoded messages and counts of an unclosed bag, from its complete records."""
+    from heli_ft_control.bag.cdr import Decoder, plan_for
+    from heli_ft_control.bag.recover import describe, scan_bag
+
+    s = scan_bag(path)
+    have = {c.topic for c in s.channels.values()}
+    missing = [t for t in REQUIRED if t not in have]
+    if missing:
+        raise BagError(f"{path}: unclosed bag with nothing usable: topic(s) {', '.join(missing)} not recovered "
+                       f"(recovered {s.summary()}" + (f"; {s.stopped}" if s.stopped else "") + ")")
+    decoders, topic_of = {}, {}
+    for cid, ch in s.channels.items():
+        topic_of[cid] = ch.topic
+        sch = s.schemas.get(ch.schema_id)
+        plan = plan_for(sch.data.decode()) if sch is not None and ch.topic in wanted else None
+        if plan is not None:
+            decoders[cid] = Decoder(plan)
+    msgs: dict[str, list] = {t: [] for t in wanted}
+    counts: dict[str, int] = {}
+    for m in s.messages:
+        topic = topic_of[m.channel_id]
+        counts[topic] = counts.get(topic, 0) + 1
+        dec = decoders.get(m.channel_id)
+        if dec is not None:
+            msgs[topic].append(dec(m.data))
+    return s.metadata, msgs, counts, describe(path, s)
+
+
+def _read_closed(path: Path, wanted: list[str]):
     from rosbags.highlevel import AnyReader
 
     from heli_ft_control.bag.cdr import Decoder, plan_for
 
-    path = _resolve(Path(path))
     meta_all = read_metadata(path)
-    meta = meta_all.get("heli_ft_control", {})
-    wanted = [t for t in topics.RECORDED if t != topics.CLOCK] if topics_wanted is None else list(topics_wanted)
     msgs: dict[str, list] = {t: [] for t in wanted}
     counts: dict[str, int] = {}
     try:
@@ -127,6 +170,14 @@ def read_run(path: str | Path, control_period: float | None = None, topics_wante
         raise
     except Exception as exc:  # noqa: BLE001 - rosbags and mcap raise several types for broken files
         raise BagError(f"{path}: cannot read the bag: {type(exc).__name__}: {exc}") from None
+    return meta_all, msgs, counts
+
+
+def _build_run(path: Path, meta_all: dict, msgs: dict[str, list], counts: dict[str, int],
+               control_period: float | None, recovery: str) -> RunData:
+    meta = meta_all.get("heli_ft_control", {})
+    if not recovery and "recovered_from" in meta:
+        recovery = f"{path}: recovered by bag-recover from the unclosed bag {meta['recovered_from']}"
     dt = control_period or (float(meta["control_period"]) if "control_period" in meta else None)
     states = msgs[topics.STATE]
     if not states:
@@ -165,6 +216,10 @@ def read_run(path: str | Path, control_period: float | None = None, topics_wante
         run.status_sim_time = float(last["sim_time"])
         run.rejected_commands = int(last["rejected_commands"])
         run.late_commands = int(last["late_commands"])
+    if recovery:                            # whatever its last recovered status says, the run is cut short
+        run.recovery = recovery
+        run.status = "incomplete"
+        run.status_reason = run.status_reason or f"bag not closed; it ends at t = {float(t[-1]):.3f} s"
     if not run.mode and msgs.get(topics.DIAGNOSTICS):
         run.mode = {0: "ft_do", 1: "ft", 2: "bs"}.get(int(msgs[topics.DIAGNOSTICS][0]["mode"]), "")
     return run

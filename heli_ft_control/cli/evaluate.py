@@ -1,7 +1,9 @@
 """``evaluate BAG [BAG ...] [--out DIR]``: tables, observer accuracy and the paper's figures from bags.
 
 Needs rosbags, numpy and matplotlib only (no rclpy). Exit status: 0 ok, 2 a bag is unusable
-(the message says what is missing).
+(the message says what is missing). A bag that was never closed (its recorder was killed)
+is read from its complete records with a warning saying how much was recovered, and its
+run is marked "incomplete" in the tables.
 """
 from __future__ import annotations
 
@@ -78,6 +80,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"evaluate: error: {exc}", file=sys.stderr)
         return 2
     t_read = time.perf_counter() - t0
+    for run in runs:
+        if run.recovery:
+            print(f"evaluate: warning: {run.recovery}", file=sys.stderr)
     out = Path(args.out) if args.out else Path(args.bags[0]).resolve().parent / "evaluation"
     comp = comparison(runs)
     files = write_tables(comp, out)

@@ -36,6 +36,10 @@ def _msg_class(ros_type: str):
 def read_raw(path: Path, wanted: set[str] | None = None):
     """[(topic, log_time_ns, raw, ros_type)] in log-time order, and {topic: (type, msgdef)}."""
     from rosbags.highlevel import AnyReader
+
+    from heli_ft_control.bag.recover import is_unclosed
+    if is_unclosed(path):
+        return read_raw_unclosed(path, wanted)
     out, info = [], {}
     try:
         with AnyReader([path]) as reader:
@@ -46,6 +50,22 @@ def read_raw(path: Path, wanted: set[str] | None = None):
                 out.append((con.topic, ts, bytes(raw), con.msgtype))
     except Exception as exc:  # noqa: BLE001
         raise BagError(f"{path}: cannot read the bag: {type(exc).__name__}: {exc}") from None
+    return out, info
+
+
+def read_raw_unclosed(path: Path, wanted: set[str] | None = None):
+    """read_raw of a bag that was never closed: its complete records, with a warning."""
+    from heli_ft_control.bag.recover import describe, scan_bag
+    s = scan_bag(path)
+    info, topic_of = {}, {}
+    for cid, ch in s.channels.items():
+        sch = s.schemas.get(ch.schema_id)
+        if sch is not None and (wanted is None or ch.topic in wanted):
+            info[ch.topic] = (sch.name, sch.data.decode())
+            topic_of[cid] = ch.topic
+    out = sorted(((topic_of[m.channel_id], m.log_time, bytes(m.data), info[topic_of[m.channel_id]][0])
+                  for m in s.messages if m.channel_id in topic_of), key=lambda m: m[1])
+    print(f"replay: warning: {describe(path, s)}", file=sys.stderr, flush=True)
     return out, info
 
 

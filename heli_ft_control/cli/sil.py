@@ -1,7 +1,7 @@
 """``sil``: start the whole graph for one controller (or all three, one after the other).
 
 sil [--controller ft_do|ft|bs|all] [--seed N] [--config FILE] [--duration S] [--out DIR]
-    [--realtime] [--timeout S] [--progress auto|always|never]
+    [--realtime] [--timeout S] [--progress auto|always|never] [--node-command NODE=COMMAND ...]
 
 Each graph runs on its own free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set) with
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (unless set). Runs land in
@@ -9,11 +9,14 @@ ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (unless set). Runs land in
 comparison table in ``<out>/<batch>/table.{md,csv,json}``; ``<out>/latest`` points at the
 batch. Exit status: 0 all runs finished, 1 a run diverged or failed (the message names the
 node and the reason), 2 bad arguments or parameters (nothing started), 130 interrupted.
+If the recorder died and left its bag unclosed, the bag is recovered into
+``<out>/<batch>/<mode>-recovered/`` (the original is kept) and the table uses that copy.
 """
 from __future__ import annotations
 
 import argparse
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -25,7 +28,8 @@ from heli_ft_control.bag.read import read_run
 from heli_ft_control.config import COMMON, default_config_path, load_run_config, read_param_file, write_param_file
 from heli_ft_control.control.controllers import MODES
 from heli_ft_control.ros.domain import graph_environment, lease_domain
-from heli_ft_control.ros.graph import RunOutcome, run_graph
+from heli_ft_control.bag.recover import is_unclosed, recover
+from heli_ft_control.ros.graph import NODES, RunOutcome, run_graph
 from heli_ft_control.errors import BagError, ConfigError
 from heli_ft_control.analysis.report import comparison, console_table, write_tables
 
@@ -88,6 +92,31 @@ def run_params(mode: str, args, cfg_path: Path, batch: Path, logs: Path) -> Path
     return run_params
 
 
+def node_commands(items: list[str]) -> dict[str, list[str]]:
+    """--node-command NODE=COMMAND items as {node: argv}; ConfigError naming a bad one."""
+    out = {}
+    for item in items:
+        name, sep, cmd = item.partition("=")
+        if not sep or name not in NODES or not cmd.strip():
+            raise ConfigError(f"--node-command expects NODE=COMMAND with NODE one of {', '.join(NODES)}, got {item!r}")
+        out[name] = shlex.split(cmd)
+    return out
+
+
+def recover_unclosed(oc: RunOutcome) -> Path | None:
+    """If the run's bag was left unclosed (its recorder died), write a recovered copy and say so."""
+    if not is_unclosed(oc.folder):
+        return None
+    try:
+        new, scan = recover(oc.folder)
+    except BagError as exc:
+        print(f"sil: {oc.mode}: the recorder did not close the bag, and it cannot be recovered: {exc}", flush=True)
+        return None
+    print(f"sil: {oc.mode}: the recorder did not close the bag; recovered {scan.summary()} from its complete "
+          f"chunks into {new} (the original is kept as it is)", flush=True)
+    return new
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="sil", description="Run the heli_ft_control ROS 2 graph (plant, reference, "
                                  "observer, controller, recorder) and compare the controllers from the bags.")
@@ -100,6 +129,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--timeout", type=float, default=None, help="wall seconds the plant waits for a command")
     ap.add_argument("--progress", choices=["auto", "always", "never"], default="auto",
                     help="progress bar on stderr (auto: when stderr is a terminal)")
+    ap.add_argument("--node-command", action="append", default=[], metavar="NODE=COMMAND",
+                    help="start NODE with COMMAND instead of its executable (e.g. on another host: "
+                         "'controller=ssh -tt companion controller'); '--ros-args --params-file <run params>' "
+                         "is appended; repeatable")
     return ap
 
 
@@ -117,6 +150,7 @@ def main(argv: list[str] | None = None) -> int:
                                   f"{cfg.control_period} s")
         if args.timeout is not None and not args.timeout > 0:
             raise ConfigError(f"--timeout must be > 0, got {args.timeout}")
+        commands = node_commands(args.node_command)
     except ConfigError as exc:
         print(f"sil: error: {exc}", file=sys.stderr)
         return 2
@@ -144,6 +178,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, lambda *_: interrupted.append(True))
     signal.signal(signal.SIGTERM, lambda *_: interrupted.append(True))
     outcomes: list[RunOutcome] = []
+    recovered: dict[str, Path | None] = {}
     try:
         for mode in modes:
             user_domain = os.environ.get("ROS_DOMAIN_ID")
@@ -157,7 +192,8 @@ def main(argv: list[str] | None = None) -> int:
                 params = run_params(mode, args, cfg_path, batch, logs)
                 progress = Progress(args.progress, mode, load_run_config(params).duration)
                 try:
-                    oc = run_graph(mode, params, batch / mode, logs, env, domain, interrupted, progress.update)
+                    oc = run_graph(mode, params, batch / mode, logs, env, domain, interrupted, progress.update,
+                                   commands=commands)
                 finally:
                     progress.close()
             finally:
@@ -168,6 +204,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"sil: {mode}: {oc.message} ({oc.sim:.2f} s simulated in {oc.wall:.2f} s wall{rtf})", flush=True)
             for e in oc.node_errors:
                 print(f"sil: {mode}: {e}", flush=True)
+            if oc.shm_removed:
+                print(f"sil: {mode}: removed {len(oc.shm_removed)} shared-memory file(s) that killed nodes left in "
+                      "/dev/shm", flush=True)
+            recovered[mode] = recover_unclosed(oc)
             if interrupted:
                 break
     finally:
@@ -176,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
     runs, bag_errors = [], []
     for oc in outcomes:
         try:
-            runs.append(read_run(oc.folder))
+            runs.append(read_run(recovered.get(oc.mode) or oc.folder))
         except BagError as exc:
             bag_errors.append(f"{oc.mode}: {exc}")
     for e in bag_errors:

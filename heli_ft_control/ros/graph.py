@@ -6,6 +6,7 @@ the processes follow is in docs/GRAPH.md.
 """
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -32,6 +33,7 @@ class RunOutcome:
     wall: float = 0.0
     sim: float = 0.0
     node_errors: list[str] = field(default_factory=list)
+    shm_removed: list[str] = field(default_factory=list)   # /dev/shm files of killed nodes, removed
 
 
 def executable(name: str) -> list[str]:
@@ -68,14 +70,88 @@ def last_error_line(log: Path) -> str:
     return lines[-1][:300] if lines else ""
 
 
+# ---------------------------------------------------------------- shared memory left by killed nodes
+# Fast DDS (the RMW's shared-memory transport) keeps, per participant, a segment
+# /dev/shm/fastrtps_<16 hex> and per port /dev/shm/fastrtps_port<N>, each with a lock file
+# <name>_el and (ports) a semaphore sem.<name>_mutex. A process that exits normally removes
+# its own; a killed one leaves them (about 0.5 MB each). They are attributed to the run by
+# PID: while a node runs, the files it maps or holds open (/proc/<pid>/maps, fd) are
+# noted; once the run's processes are gone, those of them that no live process uses any
+# more are removed. Files of other graphs or users are never touched.
+SHM = Path("/dev/shm")
+SHM_PREFIXES = ("fastrtps_", "fast_datasharing", "sem.fastrtps_")
+
+
+def shm_group(name: str) -> str:
+    """The segment a Fast DDS /dev/shm file belongs to: 'fastrtps_port7411' for its _el and sem files."""
+    if name.startswith("sem.") and name.endswith("_mutex"):
+        name = name[len("sem."):-len("_mutex")]
+    return name.removesuffix("_el")
+
+
+def shm_files_of(pid: int) -> set[str]:
+    """Names of the Fast DDS files in /dev/shm that process ``pid`` maps or holds open."""
+    out = set()
+    try:
+        with open(f"/proc/{pid}/maps", encoding="utf-8", errors="replace") as f:
+            for line in f:
+                i = line.find(str(SHM) + "/")
+                if i >= 0 and not line.rstrip().endswith("(deleted)"):
+                    out.add(line[i + len(str(SHM)) + 1:].strip())
+        fd_dir = Path(f"/proc/{pid}/fd")
+        for fd in os.listdir(fd_dir):
+            try:
+                target = os.readlink(fd_dir / fd)
+            except OSError:
+                continue
+            if target.startswith(str(SHM) + "/"):
+                out.add(target[len(str(SHM)) + 1:])
+    except OSError:
+        pass
+    return {n for n in out if n.startswith(SHM_PREFIXES)}
+
+
+def shm_groups_in_use() -> set[str]:
+    """Segments that some live process of this machine still uses."""
+    used = set()
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            used |= {shm_group(n) for n in shm_files_of(int(d))}
+    return used
+
+
+def remove_stale_shm(groups: set[str]) -> list[str]:
+    """Remove the files of ``groups`` (segment names) that no live process uses; the names removed."""
+    if not groups or not SHM.is_dir():
+        return []
+    in_use = shm_groups_in_use()
+    removed = []
+    for name in sorted(os.listdir(SHM)):
+        g = shm_group(name)
+        if g in groups and g not in in_use and name.startswith(SHM_PREFIXES):
+            try:
+                (SHM / name).unlink()
+                removed.append(name)
+            except OSError:
+                pass
+    return removed
+
+
 class NodeProcesses:
-    """Node processes of one graph, each with its own log file under ``logs``."""
+    """Node processes of one graph, each with its own log file under ``logs``.
+
+    :meth:`note_shm` (called while the graph runs) remembers the shared-memory segments
+    each process uses; :meth:`stop` removes those that its killed processes left behind.
+    """
 
     def __init__(self, logs: Path, env: dict[str, str]) -> None:
         self.logs = logs
         self.env = env
         self.procs: dict[str, subprocess.Popen] = {}
         self._files: dict[str, IO[str]] = {}
+        self.shm: dict[str, set[str]] = {}          # node -> segment groups it used
+        self.shm_removed: list[str] = []
+        self._shm_noted = 0.0
 
     def start(self, name: str, params: Path, command: list[str] | None = None) -> subprocess.Popen:
         """Start node ``name`` (its executable unless ``command`` is given) with ``params``."""
@@ -92,9 +168,23 @@ class NodeProcesses:
         """(name, return code) of the processes that have exited."""
         return [(n, p.returncode) for n, p in self.procs.items() if n not in exclude and p.poll() is not None]
 
+    def note_shm(self, every: float = 0.5) -> None:
+        """Remember the /dev/shm segments of the live processes (at most every ``every`` s)."""
+        if time.monotonic() - self._shm_noted < every:
+            return
+        self._shm_noted = time.monotonic()
+        for name, p in self.procs.items():
+            if p.poll() is None:
+                self.shm.setdefault(name, set()).update(shm_group(n) for n in shm_files_of(p.pid))
+
     def stop(self, timeout: float = STOP_TIMEOUT) -> list[str]:
-        """SIGINT to every live process, wait, kill what is left; the messages of those killed."""
+        """SIGINT to every live process, wait, kill what is left; the messages of those killed.
+
+        Then the shared-memory segments that killed processes of this graph left behind are
+        removed (``shm_removed``), so nothing of the run remains.
+        """
         errors = []
+        self.note_shm(every=0.0)
         for p in self.procs.values():
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)
@@ -107,7 +197,13 @@ class NodeProcesses:
                 errors.append(f"node '{name}' did not stop on SIGINT within {timeout:g} s and was killed")
         for f in self._files.values():
             f.close()
+        self.shm_removed += self.cleanup_shm()
         return errors
+
+    def cleanup_shm(self) -> list[str]:
+        """Remove the segments the graph's exited processes used that nobody uses any more."""
+        groups = set().union(*self.shm.values()) if self.shm else set()
+        return remove_stale_shm(groups)
 
 
 class StatusWatcher:
@@ -144,6 +240,20 @@ class StatusWatcher:
         self.rclpy.try_shutdown(context=self.context)
 
 
+# the exit code the plant gives after each final RunStatus state (FINISHED, DIVERGED, FAILED)
+FINAL_STATES = {1: 0, 2: 3, 3: 4}
+
+
+def ended_by_status(st, bag_folder: Path) -> int | None:
+    """Event-driven end: once the plant's final status is out and the recorder has closed the
+    bag, the run is over; the plant's exit code for that status (None: not over yet). The
+    plant is then stopped with the others instead of lingering in its send-acknowledgement
+    wait."""
+    if st is not None and st.state in FINAL_STATES and (bag_folder / "metadata.yaml").exists():
+        return FINAL_STATES[st.state]
+    return None
+
+
 def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[str, str], domain: int,
               interrupted: list, on_progress: Callable[[float, float], None] | None = None,
               commands: dict[str, list[str]] | None = None) -> RunOutcome:
@@ -166,6 +276,7 @@ def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[s
         plant_code = None
         while True:
             watcher.spin(0.1)
+            nodes.note_shm()
             st = watcher.status
             if st is not None and st.wall_time > 0 and on_progress is not None:
                 on_progress(st.sim_time, st.wall_time)
@@ -180,6 +291,8 @@ def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[s
                 out.message = f"node '{n}' died ({signal_name(code)}) during the run" + (f": {why}" if why else "")
                 break
             plant_code = plant.poll()
+            if plant_code is None:
+                plant_code = ended_by_status(st, bag_folder)
             if plant_code is not None:
                 break
         if plant_code is not None:
@@ -203,6 +316,8 @@ def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[s
         out.node_errors.extend(nodes.stop())
         if watcher is not None:
             watcher.close()
+        nodes.shm_removed += nodes.cleanup_shm()     # again: segments the watcher shared with a killed node
+        out.shm_removed = list(nodes.shm_removed)
     rec = nodes.procs.get("recorder")
     if rec is not None and rec.returncode not in (0, None):
         out.node_errors.append(f"node 'recorder' ended with {signal_name(rec.returncode)}: "

@@ -2,10 +2,13 @@
 
 Raw subscriptions: the CDR bytes are written exactly as they came off the wire, with the
 message's simulated stamp as log time (so bag contents are deterministic). The run's
-configuration is embedded as MCAP metadata. The bag is closed properly after the plant's
-final status (once the graph has gone quiet; the node then stays up, like ``ros2 bag
-record``, until SIGINT), or on SIGINT/SIGTERM, which is how the launcher stops it when
-another node died.
+configuration is embedded as MCAP metadata. The bag is closed as soon as it holds the
+plant's final status and, for a finished run, every message stamped t_0 .. t_N on every
+lockstep topic (the recorder knows the count: N + 1 each); the node then stays up, like
+``ros2 bag record``, until SIGINT. ``idle_timeout`` is only the safeguard for runs that
+end otherwise (diverged, failed: the last step's messages may never come) or a lost
+message: after the final status, close once no message came for that long. SIGINT/SIGTERM
+close the bag too, which is how the launcher stops it when another node died.
 """
 from __future__ import annotations
 
@@ -16,6 +19,8 @@ from pathlib import Path
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from rclpy.serialization import deserialize_message
+
 from heli_msgs.msg import RunStatus
 
 from heli_ft_control import __version__, topics
@@ -25,6 +30,10 @@ from heli_ft_control.errors import ConfigError
 from heli_ft_control.bag.msgdefs import full_msgdef, type_hash
 from heli_ft_control.ros.common import HeliNode, run_node
 from heli_ft_control.ros.qos import LATCHED_QOS, LOCKSTEP_QOS
+
+# topics with exactly one message per lockstep step t_0 .. t_N in a finished run
+STEP_TOPICS = (topics.CLOCK, topics.STATE, topics.REFERENCE, topics.ESTIMATE, topics.TRUTH, topics.COMMAND,
+               topics.DIAGNOSTICS)
 
 RECORDER_CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
                                 reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
@@ -49,6 +58,10 @@ class RecorderNode(HeliNode):
         self.folder = folder
         self.final: RunStatus | None = None
         self.last_msg = time.monotonic()
+        self.n_steps = int(round(v["duration"] / self.dt))
+        self.step_counts = {t: 0 for t in STEP_TOPICS}
+        self.complete = 0                 # STEP_TOPICS that hold all N + 1 steps
+        self.closed_how = ""
         self._embed_config()
         self.subs = []
         for topic, ros_type in topics.RECORDED.items():
@@ -56,7 +69,6 @@ class RecorderNode(HeliNode):
                    else LOCKSTEP_QOS)
             cls = _type_class(ros_type)
             self.subs.append(self.create_subscription(cls, topic, self._make_cb(topic, ros_type), qos, raw=True))
-        self.create_subscription(RunStatus, topics.STATUS, self.on_status, LATCHED_QOS)
         self._ready_timer = self.wall_timer(0.05, self._check_ready)
         self._end_timer = self.wall_timer(0.1, self._check_end)
         self.get_logger().info(f"recording to {self.writer.path}")
@@ -89,6 +101,14 @@ class RecorderNode(HeliNode):
                 self._register(topic, ros_type)
             self.writer.write(topic, data, header_stamp_ns(data))
             self.last_msg = time.monotonic()
+            if topic in self.step_counts:
+                self.step_counts[topic] += 1
+                if self.step_counts[topic] == self.n_steps + 1:
+                    self.complete += 1
+            elif topic == topics.STATUS:
+                self.on_status(deserialize_message(bytes(data), RunStatus))
+            if self.final is not None:
+                self._check_complete()
         return cb
 
     def _check_ready(self) -> None:
@@ -99,15 +119,30 @@ class RecorderNode(HeliNode):
             self.announce_ready()
 
     def on_status(self, msg: RunStatus) -> None:
+        """The final status (as recorded: the bag holds it before it is closed)."""
         if msg.state != RunStatus.RUNNING and self.final is None:
             self.final = msg
 
+    def _check_complete(self) -> None:
+        """Event-driven end: a finished run whose every step of every step topic is in the bag."""
+        if (not self.writer.closed and self.final.state == RunStatus.FINISHED
+                and self.complete == len(STEP_TOPICS)):
+            self._close_after_run(f"all {self.n_steps + 1} steps of {len(STEP_TOPICS)} topics recorded")
+
     def _check_end(self) -> None:
+        """Safeguard: after the final status, close once the graph has been quiet for idle_timeout."""
         if (self.final is not None and not self.writer.closed
                 and time.monotonic() - self.last_msg > self.values["idle_timeout"]):
-            self.close()
-            self.get_logger().info(f"run ended ({self.final.reason or 'finished'}); bag closed: {self.writer.path}; "
-                                   "waiting for SIGINT")
+            short = {t: n for t, n in self.step_counts.items() if n != self.n_steps + 1}
+            self._close_after_run(f"no message for {self.values['idle_timeout']:g} s"
+                                  + (f"; steps recorded: {short}" if short and self.final.state == RunStatus.FINISHED
+                                     else ""))
+
+    def _close_after_run(self, why: str) -> None:
+        self.close()
+        self.closed_how = why
+        self.get_logger().info(f"run ended ({self.final.reason or 'finished'}); bag closed ({why}): "
+                               f"{self.writer.path}; waiting for SIGINT")
 
     def close(self) -> None:
         if not self.writer.closed:

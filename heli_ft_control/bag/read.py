@@ -219,7 +219,8 @@ def _build_run(path: Path, meta_all: dict, msgs: dict[str, list], counts: dict[s
     if recovery:                            # whatever its last recovered status says, the run is cut short
         run.recovery = recovery
         run.status = "incomplete"
-        run.status_reason = run.status_reason or f"bag not closed; it ends at t = {float(t[-1]):.3f} s"
+        run.status_reason = run.status_reason or "the recorder stopped before closing the bag"
+        run.recovery += f"; its states end at t = {float(t[-1]):.3f} s (step {int(step[-1])})"
     if not run.mode and msgs.get(topics.DIAGNOSTICS):
         run.mode = {0: "ft_do", 1: "ft", 2: "bs"}.get(int(msgs[topics.DIAGNOSTICS][0]["mode"]), "")
     return run

@@ -205,8 +205,8 @@ def main(argv: list[str] | None = None) -> int:
             for e in oc.node_errors:
                 print(f"sil: {mode}: {e}", flush=True)
             if oc.shm_removed:
-                print(f"sil: {mode}: removed {len(oc.shm_removed)} shared-memory file(s) that killed nodes left in "
-                      "/dev/shm", flush=True)
+                print(f"sil: {mode}: removed {len(oc.shm_removed)} Fast DDS shared-memory file(s) that the run's "
+                      f"killed node(s) left in /dev/shm", flush=True)
             recovered[mode] = recover_unclosed(oc)
             if interrupted:
                 break

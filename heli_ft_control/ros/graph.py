@@ -76,8 +76,8 @@ def last_error_line(log: Path) -> str:
 # <name>_el and (ports) a semaphore sem.<name>_mutex. A process that exits normally removes
 # its own; a killed one leaves them (about 0.5 MB each). They are attributed to the run by
 # PID: while a node runs, the files it maps or holds open (/proc/<pid>/maps, fd) are
-# noted; once the run's processes are gone, those of them that no live process uses any
-# more are removed. Files of other graphs or users are never touched.
+# noted; once the run's processes are gone, the files of its killed processes that no
+# live process uses any more are removed. Files in use by others are never touched.
 SHM = Path("/dev/shm")
 SHM_PREFIXES = ("fastrtps_", "fast_datasharing", "sem.fastrtps_")
 
@@ -180,8 +180,9 @@ class NodeProcesses:
     def stop(self, timeout: float = STOP_TIMEOUT) -> list[str]:
         """SIGINT to every live process, wait, kill what is left; the messages of those killed.
 
-        Then the shared-memory segments that killed processes of this graph left behind are
-        removed (``shm_removed``), so nothing of the run remains.
+        Then the shared-memory segments that killed processes of this graph left behind (a
+        process that exits normally removes its own) are removed (``shm_removed``), so
+        nothing of the run remains.
         """
         errors = []
         self.note_shm(every=0.0)
@@ -200,9 +201,13 @@ class NodeProcesses:
         self.shm_removed += self.cleanup_shm()
         return errors
 
+    def killed(self) -> list[str]:
+        """Names of the processes that ended by a signal (they could not remove their own segments)."""
+        return [n for n, p in self.procs.items() if p.poll() is not None and p.returncode < 0]
+
     def cleanup_shm(self) -> list[str]:
-        """Remove the segments the graph's exited processes used that nobody uses any more."""
-        groups = set().union(*self.shm.values()) if self.shm else set()
+        """Remove the segments the graph's killed processes used that no live process uses any more."""
+        groups = set().union(*(self.shm.get(n, set()) for n in self.killed()))
         return remove_stale_shm(groups)
 
 
@@ -319,7 +324,7 @@ def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[s
         nodes.shm_removed += nodes.cleanup_shm()     # again: segments the watcher shared with a killed node
         out.shm_removed = list(nodes.shm_removed)
     rec = nodes.procs.get("recorder")
-    if rec is not None and rec.returncode not in (0, None):
+    if rec is not None and rec.returncode not in (0, None) and not out.message.startswith("node 'recorder' died"):
         out.node_errors.append(f"node 'recorder' ended with {signal_name(rec.returncode)}: "
                                f"{last_error_line(nodes.log('recorder'))}")
     out.wall = out.wall or (time.monotonic() - t0)

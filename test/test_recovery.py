@@ -224,3 +224,17 @@ def test_unusable_input_gives_a_clear_error(tmp_path):
     shutil.copy(f, tmp_path / "copy.mcap")
     with pytest.raises(BagError, match="not recovered"):         # clock only: not a run bag
         read_run(tmp_path / "copy.mcap")
+
+
+# ---------------------------------------------------------------- nothing left behind
+def test_short_soak_leaves_no_process_lease_or_shared_memory(tmp_path, repo):
+    """tools/soak_graph.py in short: a normal run, a Ctrl-C and a killed controller."""
+    import sys
+    sys.path.insert(0, str(repo / "tools"))
+    from soak_graph import soak
+    lines: list[str] = []
+    results = soak(3, 1.0, tmp_path, report=lines.append)
+    assert [r["kind"] for r in results] == ["normal", "ctrl-c", "kill-controller"]
+    assert all(r["ok"] for r in results), "\n".join(lines)
+    assert all(r["nodes_seen"] == 5 and r["shm_seen"] > 0 for r in results), "\n".join(lines)
+    assert results[2]["shm_removed"] > 0          # the killed controller's segments were removed by sil

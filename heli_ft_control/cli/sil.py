@@ -206,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"sil: {mode}: {e}", flush=True)
             if oc.shm_removed:
                 print(f"sil: {mode}: removed {len(oc.shm_removed)} Fast DDS shared-memory file(s) that the run's "
-                      f"killed node(s) left in /dev/shm", flush=True)
+                      f"nodes left in /dev/shm" + (" (killed: " + ", ".join(oc.killed) + ")" if oc.killed else ""), flush=True)
             recovered[mode] = recover_unclosed(oc)
             if interrupted:
                 break

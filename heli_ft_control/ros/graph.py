@@ -33,7 +33,8 @@ class RunOutcome:
     wall: float = 0.0
     sim: float = 0.0
     node_errors: list[str] = field(default_factory=list)
-    shm_removed: list[str] = field(default_factory=list)   # /dev/shm files of killed nodes, removed
+    shm_removed: list[str] = field(default_factory=list)   # /dev/shm files the nodes left, removed
+    killed: list[str] = field(default_factory=list)        # nodes that ended by a signal
 
 
 def executable(name: str) -> list[str]:
@@ -76,8 +77,9 @@ def last_error_line(log: Path) -> str:
 # <name>_el and (ports) a semaphore sem.<name>_mutex. A process that exits normally removes
 # its own; a killed one leaves them (about 0.5 MB each). They are attributed to the run by
 # PID: while a node runs, the files it maps or holds open (/proc/<pid>/maps, fd) are
-# noted; once the run's processes are gone, the files of its killed processes that no
-# live process uses any more are removed. Files in use by others are never touched.
+# noted; once the run's processes are gone, those files that no live process uses any
+# more are removed: the segments of killed nodes, and the occasional port segment Fast
+# DDS leaves unused behind normal exits. Files in use by anyone are never touched.
 SHM = Path("/dev/shm")
 SHM_PREFIXES = ("fastrtps_", "fast_datasharing", "sem.fastrtps_")
 
@@ -111,20 +113,29 @@ def shm_files_of(pid: int) -> set[str]:
     return {n for n in out if n.startswith(SHM_PREFIXES)}
 
 
-def shm_groups_in_use() -> set[str]:
-    """Segments that some live process of this machine still uses."""
+def shm_groups_in_use(ignore_own_participants: bool = False) -> set[str]:
+    """Segments that some live process of this machine still uses.
+
+    ``ignore_own_participants``: participant segments (not port segments) that only this
+    process still maps do not count: once its own participants are destroyed, those are
+    other participants' segments that Fast DDS keeps mapped here as a reader.
+    """
     used = set()
+    me = os.getpid()
     for d in os.listdir("/proc"):
         if d.isdigit():
-            used |= {shm_group(n) for n in shm_files_of(int(d))}
+            groups = {shm_group(n) for n in shm_files_of(int(d))}
+            if ignore_own_participants and int(d) == me:
+                groups = {g for g in groups if g.startswith("fastrtps_port")}
+            used |= groups
     return used
 
 
-def remove_stale_shm(groups: set[str]) -> list[str]:
+def remove_stale_shm(groups: set[str], ignore_own_participants: bool = False) -> list[str]:
     """Remove the files of ``groups`` (segment names) that no live process uses; the names removed."""
     if not groups or not SHM.is_dir():
         return []
-    in_use = shm_groups_in_use()
+    in_use = shm_groups_in_use(ignore_own_participants)
     removed = []
     for name in sorted(os.listdir(SHM)):
         g = shm_group(name)
@@ -141,7 +152,7 @@ class NodeProcesses:
     """Node processes of one graph, each with its own log file under ``logs``.
 
     :meth:`note_shm` (called while the graph runs) remembers the shared-memory segments
-    each process uses; :meth:`stop` removes those that its killed processes left behind.
+    each process uses; :meth:`stop` removes those that its processes left behind.
     """
 
     def __init__(self, logs: Path, env: dict[str, str]) -> None:
@@ -180,9 +191,8 @@ class NodeProcesses:
     def stop(self, timeout: float = STOP_TIMEOUT) -> list[str]:
         """SIGINT to every live process, wait, kill what is left; the messages of those killed.
 
-        Then the shared-memory segments that killed processes of this graph left behind (a
-        process that exits normally removes its own) are removed (``shm_removed``), so
-        nothing of the run remains.
+        Then the shared-memory segments that the graph's processes left behind (killed ones
+        cannot remove their own) are removed (``shm_removed``), so nothing of the run remains.
         """
         errors = []
         self.note_shm(every=0.0)
@@ -205,10 +215,14 @@ class NodeProcesses:
         """Names of the processes that ended by a signal (they could not remove their own segments)."""
         return [n for n, p in self.procs.items() if p.poll() is not None and p.returncode < 0]
 
-    def cleanup_shm(self) -> list[str]:
-        """Remove the segments the graph's killed processes used that no live process uses any more."""
-        groups = set().union(*(self.shm.get(n, set()) for n in self.killed()))
-        return remove_stale_shm(groups)
+    def cleanup_shm(self, own_participants_closed: bool = False) -> list[str]:
+        """Remove the segments the graph's exited processes used that no live process uses any more.
+
+        These are the segments of its killed processes, and the occasional port segment that
+        Fast DDS leaves unused when the last of its users exits normally.
+        """
+        groups = set().union(*(g for n, g in self.shm.items() if self.procs[n].poll() is not None))
+        return remove_stale_shm(groups, ignore_own_participants=own_participants_closed)
 
 
 class StatusWatcher:
@@ -321,8 +335,10 @@ def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[s
         out.node_errors.extend(nodes.stop())
         if watcher is not None:
             watcher.close()
-        nodes.shm_removed += nodes.cleanup_shm()     # again: segments the watcher shared with a killed node
+        # again, now that the watcher is gone: segments it still mapped as a reader of a killed node
+        nodes.shm_removed += nodes.cleanup_shm(own_participants_closed=True)
         out.shm_removed = list(nodes.shm_removed)
+        out.killed = nodes.killed()
     rec = nodes.procs.get("recorder")
     if rec is not None and rec.returncode not in (0, None) and not out.message.startswith("node 'recorder' died"):
         out.node_errors.append(f"node 'recorder' ended with {signal_name(rec.returncode)}: "

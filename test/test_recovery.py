@@ -238,3 +238,15 @@ def test_short_soak_leaves_no_process_lease_or_shared_memory(tmp_path, repo):
     assert all(r["ok"] for r in results), "\n".join(lines)
     assert all(r["nodes_seen"] == 5 and r["shm_seen"] > 0 for r in results), "\n".join(lines)
     assert results[2]["shm_removed"] > 0          # the killed controller's segments were removed by sil
+
+
+def test_recorder_closes_the_bag_when_the_last_step_is_in(tmp_path, graph_env):
+    """Event-driven end: the recorder's log says it closed on the counts, not on the idle timeout."""
+    from graph_util import batch_of, run_sil
+    cfg = short_config(tmp_path, seed=2, duration=1.0)
+    res = run_sil(["--controller", "bs", "--config", str(cfg), "--out", str(tmp_path / "bags")], graph_env)
+    assert res.returncode == 0, res.stdout + res.stderr
+    log = (batch_of(tmp_path / "bags") / "logs" / "bs" / "recorder.log").read_text()
+    assert "bag closed (all 201 steps of 7 topics recorded)" in log, log
+    r = read_run(batch_of(tmp_path / "bags") / "bs")
+    assert r.status == "finished" and not r.recovery and len(r.step) == 201

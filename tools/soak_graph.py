@@ -7,8 +7,8 @@ the controller, a normal run, SIGKILL of the recorder. While a run is under way,
 notes the PIDs of its node processes (by executable and ROS_DOMAIN_ID) and the Fast DDS
 files in /dev/shm they map or hold open. After sil has exited it checks, for that run:
 the exit status (0, 130, 1), that no node process of the run remains, that its domain
-lease is free, and that none of the noted /dev/shm files remains unless a live process
-of someone else still uses it. Prints one line per run and a summary; exit 1 on any leak.
+lease is free, and that none of the noted /dev/shm files remains unused (a process of
+someone else may still use, or take over, a shared port segment). Prints one line per run and a summary; exit 1 on any leak.
 Needs the workspace (source workspace.bash). Timings are wall-clock on a shared machine.
 """
 from __future__ import annotations
@@ -71,6 +71,24 @@ def lease_is_free(domain: int) -> bool:
         return False
 
 
+def unused_files(names: set[str]) -> list[str]:
+    """The files of ``names`` that still exist and no live process uses."""
+    in_use = shm_groups_in_use()
+    return sorted(n for n in names if (SHM / n).exists() and shm_group(n) not in in_use)
+
+
+def touched_since(name: str, t: float) -> bool:
+    """Whether any file of ``name``'s segment was modified after ``t`` (someone else took it over)."""
+    g = shm_group(name)
+    for f in (g, g + "_el", f"sem.{g}_mutex"):
+        try:
+            if (SHM / f).stat().st_mtime > t:
+                return True
+        except OSError:
+            pass
+    return False
+
+
 def one_run(i: int, kind: str, duration: float, out: Path) -> dict:
     cfg = out / f"soak-{i}.yaml"
     long_run = kind != "normal"
@@ -122,8 +140,15 @@ def one_run(i: int, kind: str, duration: float, out: Path) -> dict:
         problems.append(f"node processes left: {left}")
     if not lease_is_free(domain):
         problems.append(f"domain {domain} is still leased")
-    in_use = shm_groups_in_use()
-    leaked = sorted(n for n in shm if (SHM / n).exists() and shm_group(n) not in in_use)
+    leaked = unused_files(shm)
+    if leaked:
+        # Port segments /dev/shm/fastrtps_port70xx are shared machine-wide: a file that a
+        # killed node of this run owned may be adopted by another graph's new participant
+        # at any moment (it then opens and maps it, and touches its _el lock file). Only
+        # files that stay unused and untouched are counted as left behind.
+        ended = time.time()
+        time.sleep(2.0)
+        leaked = [n for n in unused_files(set(leaked)) if not touched_since(n, ended)]
     if leaked:
         problems.append(f"/dev/shm files left: {leaked}")
     removed = re.search(r"removed (\d+) Fast DDS shared-memory", output)

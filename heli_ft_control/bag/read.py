@@ -61,8 +61,15 @@ def read_metadata(path: Path) -> dict[str, dict[str, str]]:
     """MCAP metadata records of the bag's .mcap file(s) ({} if unreadable or mcap is not installed)."""
     try:
         from mcap.reader import make_reader
+
+        from heli_ft_control.bag.recover import is_unclosed, scan_bag
     except ImportError:
         return {}
+    if is_unclosed(path):
+        try:
+            return scan_bag(path).metadata       # an unclosed bag: the records before the torn end
+        except BagError:
+            return {}
     files = [path] if path.is_file() else sorted(path.glob("*.mcap"))
     out: dict[str, dict[str, str]] = {}
     for f in files:

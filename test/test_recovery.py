@@ -222,7 +222,7 @@ def test_unusable_input_gives_a_clear_error(tmp_path):
     assert res.returncode == 2 and "no such bag" in res.stderr
     f = _unclosed_bag(tmp_path)
     shutil.copy(f, tmp_path / "copy.mcap")
-    with pytest.raises(BagError, match="not recovered"):         # clock only: not a run bag
+    with pytest.raises(BagError, match="not a heli_ft_control run bag: topic"):     # clock only
         read_run(tmp_path / "copy.mcap")
 
 

@@ -129,8 +129,9 @@ def _read_unclosed(path: Path, wanted: list[str]):
     have = {c.topic for c in s.channels.values()}
     missing = [t for t in REQUIRED if t not in have]
     if missing:
-        raise BagError(f"{path}: unclosed bag with nothing usable: topic(s) {', '.join(missing)} not recovered "
-                       f"(recovered {s.summary()}" + (f"; {s.stopped}" if s.stopped else "") + ")")
+        raise BagError(f"{path}: not a heli_ft_control run bag: topic(s) {', '.join(missing)} missing from the "
+                       f"complete records of this unclosed bag (recovered {s.summary()} on "
+                       f"{', '.join(sorted(have)) or 'no topics'}" + (f"; {s.stopped}" if s.stopped else "") + ")")
     decoders, topic_of = {}, {}
     for cid, ch in s.channels.items():
         topic_of[cid] = ch.topic

@@ -18,7 +18,6 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
 from rclpy.serialization import deserialize_message
 
 from heli_msgs.msg import RunStatus

@@ -1,7 +1,7 @@
 """``sil``: start the whole graph for one controller (or all three, one after the other).
 
 sil [--controller ft_do|ft|bs|all] [--seed N] [--config FILE] [--duration S] [--out DIR]
-    [--realtime] [--timeout S] [--progress auto|always|never]
+    [--realtime] [--timeout S] [--progress auto|always|never] [--node-command NODE=COMMAND ...]
     [--controller-node "COMMAND ..." [--label NAME]] [--observer-node "COMMAND ..." [--label NAME]]
 
 ``--controller-node`` / ``--observer-node`` add a run in which a user's process takes the
@@ -14,6 +14,8 @@ ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (unless set). Runs land in
 comparison table in ``<out>/<batch>/table.{md,csv,json}``; ``<out>/latest`` points at the
 batch. Exit status: 0 all runs finished, 1 a run diverged or failed (the message names the
 node and the reason), 2 bad arguments or parameters (nothing started), 130 interrupted.
+If the recorder died and left its bag unclosed, the bag is recovered into
+``<out>/<batch>/<mode>-recovered/`` (the original is kept) and the table uses that copy.
 """
 from __future__ import annotations
 
@@ -33,7 +35,8 @@ from heli_ft_control.bag.read import read_run
 from heli_ft_control.config import COMMON, default_config_path, load_run_config, read_param_file, write_param_file
 from heli_ft_control.control.controllers import MODES
 from heli_ft_control.ros.domain import graph_environment, lease_domain
-from heli_ft_control.ros.graph import ExternalNode, RunOutcome, run_graph
+from heli_ft_control.bag.recover import is_unclosed, recover
+from heli_ft_control.ros.graph import NODES, ExternalNode, RunOutcome, run_graph
 from heli_ft_control.errors import BagError, ConfigError
 from heli_ft_control.analysis.report import comparison, console_table, write_tables
 
@@ -162,6 +165,31 @@ def external_runs(specs) -> list[ExternalNode]:
     return out
 
 
+def node_commands(items: list[str]) -> dict[str, list[str]]:
+    """--node-command NODE=COMMAND items as {node: argv}; ConfigError naming a bad one."""
+    out = {}
+    for item in items:
+        name, sep, cmd = item.partition("=")
+        if not sep or name not in NODES or not cmd.strip():
+            raise ConfigError(f"--node-command expects NODE=COMMAND with NODE one of {', '.join(NODES)}, got {item!r}")
+        out[name] = shlex.split(cmd)
+    return out
+
+
+def recover_unclosed(oc: RunOutcome) -> Path | None:
+    """If the run's bag was left unclosed (its recorder died), write a recovered copy and say so."""
+    if not is_unclosed(oc.folder):
+        return None
+    try:
+        new, scan = recover(oc.folder)
+    except BagError as exc:
+        print(f"sil: {oc.mode}: the recorder did not close the bag, and it cannot be recovered: {exc}", flush=True)
+        return None
+    print(f"sil: {oc.mode}: the recorder did not close the bag; recovered {scan.summary()} from its complete "
+          f"chunks into {new} (the original is kept as it is)", flush=True)
+    return new
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="sil", description="Run the heli_ft_control ROS 2 graph (plant, reference, "
                                  "observer, controller, recorder) and compare the controllers from the bags.")
@@ -183,6 +211,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--label", action=_Label, metavar="NAME",
                     help="name of the run of the --controller-node/--observer-node given just before "
                          "(default ext_controller, ext_observer)")
+    ap.add_argument("--node-command", action="append", default=[], metavar="NODE=COMMAND",
+                    help="start NODE with COMMAND instead of its executable (e.g. on another host: "
+                         "'controller=ssh -tt companion controller'); '--ros-args --params-file <run params>' "
+                         "is appended; repeatable")
     return ap
 
 
@@ -201,6 +233,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.timeout is not None and not args.timeout > 0:
             raise ConfigError(f"--timeout must be > 0, got {args.timeout}")
         externals = external_runs(args.external)
+        commands = node_commands(args.node_command)
     except ConfigError as exc:
         print(f"sil: error: {exc}", file=sys.stderr)
         return 2
@@ -231,6 +264,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, lambda *_: interrupted.append(True))
     signal.signal(signal.SIGTERM, lambda *_: interrupted.append(True))
     outcomes: list[RunOutcome] = []
+    recovered: dict[str, Path | None] = {}
     try:
         for label, mode, ext in plan:
             user_domain = os.environ.get("ROS_DOMAIN_ID")
@@ -248,7 +282,7 @@ def main(argv: list[str] | None = None) -> int:
                 progress = Progress(args.progress, label, load_run_config(params).duration)
                 try:
                     oc = run_graph(label, params, batch / label, logs, env, domain, interrupted, progress.update,
-                                   external={ext.role: ext} if ext else None)
+                                   commands=commands, external={ext.role: ext} if ext else None)
                 finally:
                     progress.close()
             finally:
@@ -261,6 +295,10 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"sil: {label}: {e}", flush=True)
             for w in getattr(oc, "warnings", []):
                 print(f"sil: {label}: warning: {w}", flush=True)
+            if oc.shm_removed:
+                print(f"sil: {label}: removed {len(oc.shm_removed)} Fast DDS shared-memory file(s) that the run's "
+                      f"nodes left in /dev/shm" + (" (killed: " + ", ".join(oc.killed) + ")" if oc.killed else ""), flush=True)
+            recovered[label] = recover_unclosed(oc)
             if interrupted:
                 break
     finally:
@@ -269,7 +307,7 @@ def main(argv: list[str] | None = None) -> int:
     runs, bag_errors = [], []
     for oc in outcomes:
         try:
-            runs.append(read_run(oc.folder))
+            runs.append(read_run(recovered.get(oc.mode) or oc.folder))
         except BagError as exc:
             if oc.status == "failed" and oc.sim == 0:     # failed before the first step: nothing to compare
                 print(f"sil: {oc.mode}: the bag holds no steps (the run failed before the first one): {exc}",

@@ -1,9 +1,12 @@
-"""A small CDR decoder for flat messages (a Header, primitives, fixed-size primitive arrays).
+"""A small CDR decoder for flat messages: a Header, then fixed-size primitives and arrays.
 
 The bags' own ros2msg schema defines the layout, so nothing is assumed about the message
-version; types the decoder does not cover (dynamic arrays, other nested types) get
-``None`` from :func:`plan_for` and are left to rosbags' generic deserializer. About ten
-times faster than the generic path for the recorder's topics.
+version. The whole tail after the Header is one compiled ``struct`` per alignment, which
+is where the gain is: 2-5x faster than rosbags' ``deserialize_cdr`` and 6-11x faster than
+rclpy's ``deserialize_message`` for the lockstep topics (state, reference, estimate,
+command; ``python benchmarks/bench_cdr.py``). Types with a string or a nested type after
+the Header (diagnostics, status, /clock) measured no gain over rosbags (1.0-1.1x), so
+:func:`plan_for` gives ``None`` for them and the callers use rosbags instead.
 """
 from __future__ import annotations
 
@@ -27,57 +30,30 @@ def plan_for(msgdef: str):
         if len(parts) < 2 or "=" in line:
             continue                                   # constants take no space
         ftype, name = parts[0], parts[1]
-        if ftype in ("std_msgs/Header", "Header", "builtin_interfaces/Time"):
+        if ftype in ("std_msgs/Header", "Header"):
+            if plan:
+                return None                            # only a leading Header is compiled
             plan.append((name, "time", "i I", 4, 1))
-            if ftype != "builtin_interfaces/Time":
-                plan.append((name + ".frame_id", "string", "", 4, 1))
+            plan.append((name + ".frame_id", "string", "", 4, 1))
             continue
         m = re.fullmatch(r"([a-z0-9]+)(\[(\d+)\])?", ftype)
         if not m:
             return None
         base, _, count = m.groups()
-        if base == "string" and count is None:
-            plan.append((name, "string", "", 4, 1))
-            continue
-        if base not in _PRIM:
+        if base not in _PRIM or not plan:
             return None
         fmt, size = _PRIM[base]
         plan.append((name, "array" if count else "prim", fmt, size, int(count) if count else 1))
-    return plan
-
-
-def decode(plan, data: bytes) -> dict:
-    little = data[1] == 1
-    e = "<" if little else ">"
-    pos = 4
-    out = {}
-    for name, kind, fmt, size, count in plan:
-        if kind == "time":
-            pos += (-(pos - 4)) % 4
-            sec, nsec = struct.unpack_from(e + "iI", data, pos)
-            pos += 8
-            out[name] = sec * 1_000_000_000 + nsec
-        elif kind == "string":
-            pos += (-(pos - 4)) % 4
-            (n,) = struct.unpack_from(e + "I", data, pos)
-            pos += 4
-            out[name] = data[pos:pos + max(0, n - 1)].decode("utf-8", "replace")
-            pos += n
-        else:
-            pos += (-(pos - 4)) % size
-            vals = struct.unpack_from(e + fmt * count, data, pos)
-            pos += size * count
-            out[name] = vals if kind == "array" else vals[0]
-    return out
+    return plan if len(plan) > 2 else None
 
 
 class Decoder:
-    """decode() for one plan, with the fixed tail after the Header compiled into one struct per alignment."""
+    """Raw CDR -> flat dict for one plan of :func:`plan_for` (Header stamp in ns, frame_id, fields)."""
 
     def __init__(self, plan) -> None:
+        if plan is None:
+            raise ValueError("not a flat message (a Header, then fixed-size primitives): use rosbags")
         self.plan = plan
-        self.fast = (len(plan) >= 2 and plan[0][1] == "time" and plan[1][1] == "string"
-                     and all(k in ("prim", "array") for _, k, _, _, _ in plan[2:]))
         self._tails: dict[tuple[bool, int], tuple[struct.Struct, list]] = {}
 
     def _tail(self, little: bool, phase: int):
@@ -99,8 +75,6 @@ class Decoder:
         return self._tails[key]
 
     def __call__(self, data: bytes) -> dict:
-        if not self.fast:
-            return decode(self.plan, data)
         little = data[1] == 1
         sec, nsec, n = struct.unpack_from("<iII" if little else ">iII", data, 4)
         pos = 16 + n

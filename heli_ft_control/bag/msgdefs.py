@@ -1,86 +1,74 @@
-"""Full ROS 2 message definitions (ros2msg schema text) and type hashes from installed packages.
+"""Message definitions (ros2msg schema text) and RIHS01 type hashes, from rosbags' typestore.
 
-A ``ros2msg`` schema is the type's .msg text followed, for every nested type, by a line of
-80 '=' , ``MSG: pkg/Type`` and that type's text (the layout rosbag2 writes).
+The typestore is rosbags' built-in ROS 2 Jazzy store (std_msgs, builtin_interfaces,
+rosgraph_msgs, ...) plus the ``heli_msgs`` types parsed from the installed ``.msg`` files
+(``get_types_from_msg``). ``generate_msgdef`` writes the schema in rosbag2's layout (the
+type's fields, then for every nested type a line of 80 ``=``, ``MSG: pkg/Type`` and its
+fields); ``hash_rihs01`` computes the type hash that rosidl also generates (checked
+against rosidl's JSON descriptions in test/test_evaluate.py). The schema text carries the
+fields and constants but not the ``.msg`` comments; units and frames are documented in
+``msg_defs/msg/``.
 """
 from __future__ import annotations
 
-import json
-import re
 from functools import lru_cache
 from pathlib import Path
 
-PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32",
-              "int64", "uint64", "string", "wstring"}
 SEP = "=" * 80
-
-
-def _share(pkg: str) -> Path:
-    from ament_index_python.packages import get_package_share_directory
-    return Path(get_package_share_directory(pkg))
+# packages whose .msg files are read from the ament index (the rest come with rosbags' store)
+LOCAL_PACKAGES = ("heli_msgs",)
 
 
 def _split(ros_type: str) -> tuple[str, str]:
     parts = ros_type.split("/")
-    if len(parts) == 3:
+    if len(parts) == 3 and parts[1] == "msg":
         return parts[0], parts[2]
     if len(parts) == 2:
         return parts[0], parts[1]
     raise ValueError(f"not a ROS message type: {ros_type!r}")
 
 
-@lru_cache(maxsize=None)
-def msg_text(ros_type: str) -> str:
+def normalize(ros_type: str) -> str:
+    """``pkg/Type`` or ``pkg/msg/Type`` -> ``pkg/msg/Type``."""
     pkg, name = _split(ros_type)
-    return (_share(pkg) / "msg" / f"{name}.msg").read_text()
+    return f"{pkg}/msg/{name}"
 
 
-def _nested(ros_type: str) -> list[str]:
-    pkg, _ = _split(ros_type)
-    out = []
-    for line in msg_text(ros_type).splitlines():
-        line = line.split("#", 1)[0].strip()
-        if not line:
+@lru_cache(maxsize=None)
+def typestore():
+    """rosbags' ROS 2 Jazzy typestore with the project's message packages registered."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = {}
+    for pkg in LOCAL_PACKAGES:
+        try:
+            share = Path(get_package_share_directory(pkg))
+        except PackageNotFoundError:
             continue
-        ftype = line.split()[0]
-        base = re.sub(r"\[.*\]$", "", ftype)
-        base = re.sub(r"<=\d+$", "", base)
-        if base in PRIMITIVES:
-            continue
-        if "/" not in base:
-            base = "std_msgs/Header" if base == "Header" else f"{pkg}/{base}"
-        out.append(base)
-    return out
+        for f in sorted((share / "msg").glob("*.msg")):
+            types.update(get_types_from_msg(f.read_text(), f"{pkg}/msg/{f.stem}"))
+    store.register(types)
+    return store
+
+
+def _known(ros_type: str) -> str:
+    name = normalize(ros_type)
+    if name not in typestore().fielddefs:
+        raise KeyError(f"message type {name} is unknown (not in rosbags' Jazzy store nor in "
+                       f"{', '.join(LOCAL_PACKAGES)}; is the workspace sourced?)")
+    return name
 
 
 @lru_cache(maxsize=None)
 def full_msgdef(ros_type: str) -> str:
     """The ros2msg schema text of ``ros_type`` (pkg/msg/Type) with all dependencies."""
-    seen: list[str] = []
-    stack = list(_nested(ros_type))
-    while stack:
-        t = stack.pop(0)
-        key = "/".join(_split(t))
-        if key in seen:
-            continue
-        seen.append(key)
-        stack.extend(_nested(t))
-    text = msg_text(ros_type)
-    for dep in seen:
-        text += f"\n{SEP}\nMSG: {dep}\n{msg_text(dep)}"
+    text, _ = typestore().generate_msgdef(_known(ros_type), ros_version=2)
     return text
 
 
 @lru_cache(maxsize=None)
 def type_hash(ros_type: str) -> str:
-    """RIHS01 type hash from the rosidl-generated JSON description (empty if unavailable)."""
-    pkg, name = _split(ros_type)
-    try:
-        doc = json.loads((_share(pkg) / "msg" / f"{name}.json").read_text())
-    except (OSError, ValueError):
-        return ""
-    full = f"{pkg}/msg/{name}"
-    for entry in doc.get("type_hashes", []):
-        if entry.get("type_name") == full:
-            return entry.get("hash_string", "")
-    return ""
+    """RIHS01 type hash of ``ros_type`` (``RIHS01_<sha256 hex>``)."""
+    return typestore().hash_rihs01(_known(ros_type))

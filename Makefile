@@ -22,7 +22,7 @@ export RMW_IMPLEMENTATION ?= rmw_fastrtps_cpp
 WS := source $(ROOT)/workspace.bash &&
 
 BUILD_INPUTS := setup.py setup.cfg package.xml resource/heli_ft_control \
-	$(shell find heli_ft_control heli_sim config msg_defs -type f -not -name '*.pyc' -not -path '*/__pycache__/*' 2>/dev/null)
+	$(shell find heli_ft_control heli_sim config msg_defs launch foxglove -type f -not -name '*.pyc' -not -path '*/__pycache__/*' 2>/dev/null)
 
 .PHONY: help setup build run test bench lock clean docs
 

@@ -17,6 +17,7 @@ CONSOLE_SCRIPTS = {
     "sil": "heli_ft_control.cli.sil:main",
     "evaluate": "heli_ft_control.cli.evaluate:main",
     "replay": "heli_ft_control.cli.replay:main",
+    "foxglove_bridge": "heli_ft_control.ros.foxglove_bridge:main",
 }
 
 setup(
@@ -36,6 +37,8 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/config", sorted(glob.glob("config/*.yaml"))),
+        ("share/" + PACKAGE + "/launch", sorted(glob.glob("launch/*.launch.py"))),
+        ("share/" + PACKAGE + "/foxglove", sorted(glob.glob("foxglove/*.json"))),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -1,12 +1,13 @@
 """``replay BAG``: republish a bag's topics with their recorded timing, /clock from bag time.
 
 replay BAG [--rate R] [--loop] [--start-offset S] [--topics T ...] [--remap FROM:=TO ...]
-           [--no-clock] [--wait-for-subscribers] [--delay S]
+           [--no-clock] [--wait-for-subscribers] [--delay S] [--foxglove [PORT]] [--foxglove-host HOST]
 replay BAG --observer-eval [--params-file F] [--out DIR]
 
 Like ``ros2 bag play``: messages go out as the recorded CDR bytes, paced by their log times
 divided by ``--rate``; /clock is published from bag time (the recorded /clock is not
-replayed twice), so ``use_sim_time`` nodes follow the bag.
+replayed twice), so ``use_sim_time`` nodes follow the bag. ``--foxglove`` also streams the
+played messages to Foxglove like ``sil --foxglove`` (docs/GRAPH.md, "Live view").
 
 ``--observer-eval`` feeds the recorded /heli/state and /heli/actuator_cmd, step by step, into
 a fresh ``observer`` node (the bag's own parameters, or ``--params-file``), records its
@@ -85,6 +86,7 @@ def play(args) -> int:
     start_ns = t_first + int(args.start_offset * 1e9)
     msgs = [m for m in msgs if m[1] >= start_ns]
     remap = parse_remaps(args.remap)
+    stream = live_stream(args, info)
     rclpy.init()
     node = rclpy.create_node("replay")
     pubs = {}
@@ -127,6 +129,8 @@ def play(args) -> int:
                     clock_pub.publish(c)
                     last_clock = ts
                 pubs[topic].publish(raw)
+                if stream is not None:
+                    stream.message(topic, raw, ts)
                 sent += 1
             if not args.loop:
                 break
@@ -138,8 +142,32 @@ def play(args) -> int:
     except KeyboardInterrupt:
         return 130
     finally:
+        if stream is not None:
+            stream.close()
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+# --- live view (replay --foxglove) ---
+def add_foxglove_args(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument("--foxglove", nargs="?", type=int, const=8765, default=None, metavar="PORT",
+                    help="also stream the played messages to Foxglove on ws://HOST:PORT (default port 8765)")
+    ap.add_argument("--foxglove-host", default="127.0.0.1", metavar="HOST",
+                    help="address the live view binds (default 127.0.0.1: this machine only)")
+
+
+def live_stream(args, info: dict):
+    """The Foxglove stream for ``--foxglove`` (None without it), with the bag's own schemas."""
+    if args.foxglove is None:
+        return None
+    from heli_ft_control.ros.foxglove_bridge import LiveStream
+    schemas = {t: (ty, text) for t, (ty, text) in info.items() if t != topics.CLOCK and text}
+    try:
+        stream = LiveStream(args.foxglove_host, args.foxglove, schemas=schemas)
+    except Exception as exc:  # noqa: BLE001 - the SDK's bind error
+        raise BagError(f"--foxglove: cannot serve on {args.foxglove_host}:{args.foxglove}: {exc}") from None
+    print(f"replay: live view on ws://{args.foxglove_host}:{stream.port}", flush=True)
+    return stream
 
 
 def observer_eval(args) -> int:
@@ -273,6 +301,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--wait-for-subscribers", action="store_true",
                     help="start once every replayed topic has a subscriber (30 s at most)")
     ap.add_argument("--delay", type=float, default=0.5, help="wall seconds to wait before the first message")
+    add_foxglove_args(ap)
     ap.add_argument("--observer-eval", action="store_true", help="re-run the observer on the recorded data")
     ap.add_argument("--params-file", default=None, help="--observer-eval: observer parameters (default: the bag's)")
     ap.add_argument("--out", default=None, help="--observer-eval: folder for the new bag (default: beside BAG)")
@@ -281,6 +310,10 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--rate must be > 0, got {args.rate}")
     if args.start_offset < 0:
         ap.error(f"--start-offset must be >= 0, got {args.start_offset}")
+    if args.foxglove is not None and not 1 <= args.foxglove <= 65535:
+        ap.error(f"--foxglove port must be in 1..65535, got {args.foxglove}")
+    if args.foxglove is not None and args.observer_eval:
+        ap.error("--foxglove streams a replay; it does not combine with --observer-eval")
     import os
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     try:

@@ -2,12 +2,14 @@
 
 sil [--controller ft_do|ft|bs|all] [--seed N] [--config FILE] [--duration S] [--out DIR]
     [--realtime] [--timeout S] [--progress auto|always|never]
+    [--foxglove [PORT]] [--foxglove-host HOST]
 
 Each graph runs on its own free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set) with
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (unless set). Runs land in
 ``<out>/<batch>/<mode>/`` (rosbag2 MCAP), node logs in ``<out>/<batch>/logs/``, the
 comparison table in ``<out>/<batch>/table.{md,csv,json}``; ``<out>/latest`` points at the
-batch. Exit status: 0 all runs finished, 1 a run diverged or failed (the message names the
+batch. ``--foxglove`` also streams each graph live to Foxglove (docs/GRAPH.md, "Live
+view"). Exit status: 0 all runs finished, 1 a run diverged or failed (the message names the
 node and the reason), 2 bad arguments or parameters (nothing started), 130 interrupted.
 """
 from __future__ import annotations
@@ -15,6 +17,7 @@ from __future__ import annotations
 import argparse
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -25,7 +28,7 @@ from heli_ft_control.bag.read import read_run
 from heli_ft_control.config import COMMON, default_config_path, load_run_config, read_param_file, write_param_file
 from heli_ft_control.control.controllers import MODES
 from heli_ft_control.ros.domain import graph_environment, lease_domain
-from heli_ft_control.ros.graph import RunOutcome, run_graph
+from heli_ft_control.ros.graph import RunOutcome, executable, run_graph
 from heli_ft_control.errors import BagError, ConfigError
 from heli_ft_control.analysis.report import comparison, console_table, write_tables
 
@@ -100,7 +103,43 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--timeout", type=float, default=None, help="wall seconds the plant waits for a command")
     ap.add_argument("--progress", choices=["auto", "always", "never"], default="auto",
                     help="progress bar on stderr (auto: when stderr is a terminal)")
+    add_foxglove_args(ap)
     return ap
+
+
+# --- live view (sil --foxglove): the bridge runs as an extra process on each graph's domain ---
+FOXGLOVE_PORT = 8765
+
+
+def add_foxglove_args(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument("--foxglove", nargs="?", type=int, const=FOXGLOVE_PORT, default=None, metavar="PORT",
+                    help=f"stream the graph live to Foxglove on ws://HOST:PORT (default port {FOXGLOVE_PORT})")
+    ap.add_argument("--foxglove-host", default="127.0.0.1", metavar="HOST",
+                    help="address the live view binds (default 127.0.0.1: this machine only)")
+
+
+def check_foxglove(args) -> None:
+    """ConfigError unless --foxglove's port is valid and free on --foxglove-host."""
+    if args.foxglove is None:
+        return
+    if not 1 <= args.foxglove <= 65535:
+        raise ConfigError(f"--foxglove port must be in 1..65535, got {args.foxglove}")
+    s = socket.socket(socket.AF_INET6 if ":" in args.foxglove_host else socket.AF_INET, socket.SOCK_STREAM)
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        s.bind((args.foxglove_host, args.foxglove))
+    except OSError as exc:
+        raise ConfigError(f"--foxglove: cannot serve on {args.foxglove_host}:{args.foxglove}: {exc.strerror or exc}")
+    finally:
+        s.close()
+
+
+def foxglove_extra(args) -> dict[str, list[str]]:
+    """The bridge process for run_graph's ``extra`` (empty without --foxglove)."""
+    if args.foxglove is None:
+        return {}
+    return {"foxglove_bridge": executable("foxglove_bridge") + ["--port", str(args.foxglove),
+                                                                "--host", args.foxglove_host]}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -117,6 +156,7 @@ def main(argv: list[str] | None = None) -> int:
                                   f"{cfg.control_period} s")
         if args.timeout is not None and not args.timeout > 0:
             raise ConfigError(f"--timeout must be > 0, got {args.timeout}")
+        check_foxglove(args)
     except ConfigError as exc:
         print(f"sil: error: {exc}", file=sys.stderr)
         return 2
@@ -156,8 +196,12 @@ def main(argv: list[str] | None = None) -> int:
                 logs = batch / "logs" / mode
                 params = run_params(mode, args, cfg_path, batch, logs)
                 progress = Progress(args.progress, mode, load_run_config(params).duration)
+                if args.foxglove is not None:
+                    print(f"sil: {mode}: live view on ws://{args.foxglove_host}:{args.foxglove} "
+                          "(Foxglove: Open connection; layout foxglove/heli_ft_control.json)", flush=True)
                 try:
-                    oc = run_graph(mode, params, batch / mode, logs, env, domain, interrupted, progress.update)
+                    oc = run_graph(mode, params, batch / mode, logs, env, domain, interrupted, progress.update,
+                                   extra=foxglove_extra(args))
                 finally:
                     progress.close()
             finally:

@@ -146,11 +146,15 @@ class StatusWatcher:
 
 def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[str, str], domain: int,
               interrupted: list, on_progress: Callable[[float, float], None] | None = None,
-              commands: dict[str, list[str]] | None = None) -> RunOutcome:
+              commands: dict[str, list[str]] | None = None,
+              extra: dict[str, list[str]] | None = None) -> RunOutcome:
     """Run the five nodes with ``params`` until the plant ends the run; the bag lands in ``bag_folder``.
 
     ``commands`` replaces a node's executable (name -> command). ``interrupted`` is a list
-    that a signal handler appends to. Every process is stopped before this returns.
+    that a signal handler appends to. ``extra`` are further processes on the graph's domain
+    (name -> command, e.g. the Foxglove bridge): started before the nodes, stopped with
+    them; their death does not end the run but is reported. Every process is stopped
+    before this returns.
     """
     out = RunOutcome(mode=mode, folder=bag_folder)
     logs.mkdir(parents=True, exist_ok=True)
@@ -158,7 +162,10 @@ def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[s
     watcher = None
     st = None
     t0 = time.monotonic()
+    extra = extra or {}
     try:
+        for name, command in extra.items():
+            nodes.start(name, params, command)
         for name in NODES:
             nodes.start(name, params, (commands or {}).get(name))
         watcher = StatusWatcher(domain)
@@ -172,7 +179,7 @@ def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[s
             if interrupted:
                 out.status, out.message = "interrupted", "interrupted by the user (Ctrl-C)"
                 break
-            dead = nodes.dead(exclude=("plant",))
+            dead = nodes.dead(exclude=("plant",) + tuple(extra))
             if dead and plant.poll() is None:
                 n, code = dead[0]
                 why = last_error_line(nodes.log(n))
@@ -207,5 +214,9 @@ def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[s
     if rec is not None and rec.returncode not in (0, None):
         out.node_errors.append(f"node 'recorder' ended with {signal_name(rec.returncode)}: "
                                f"{last_error_line(nodes.log('recorder'))}")
+    for name in extra:
+        code = nodes.procs[name].returncode
+        if code not in (0, None, -signal.SIGINT):
+            out.node_errors.append(f"'{name}' ended with {signal_name(code)}: {last_error_line(nodes.log(name))}")
     out.wall = out.wall or (time.monotonic() - t0)
     return out

@@ -1,0 +1,289 @@
+"""``foxglove_bridge``: stream the running graph to Foxglove over the Foxglove WebSocket protocol.
+
+foxglove_bridge [--port 8765] [--host 127.0.0.1] [--ros-args ...]
+
+Started by ``sil --foxglove`` on the graph's domain (docs/GRAPH.md, "Live view"). It
+subscribes raw to every recorded topic and forwards the CDR bytes unchanged on ``cdr``
+channels whose schema is the type's ``ros2msg`` definition (Foxglove decodes them like a
+bag), with the message's simulated stamp as log time. From the decoded state and
+reference it also publishes:
+
+- ``/heli/tracking_error`` (JSON): e = P - P_d per axis and its norm [m], by step;
+- ``/tf`` (foxglove.FrameTransforms): ``world`` -> ``ned`` (NED shown z-up), ``ned`` ->
+  ``base_link`` (the helicopter) and ``ned`` -> ``reference`` (where it should be);
+- ``/heli/pose``, ``/heli/reference_pose`` (foxglove.PoseInFrame, frame ``ned``);
+- ``/heli/scene`` (foxglove.SceneUpdate): a helicopter body, the flown path and the
+  reference path, a few times a second of simulated time.
+
+Derived channels are computed only while a client subscribes to them; raw channels cost
+one ``has_sinks`` check per message without a client. The bridge subscribes BEST_EFFORT
+to the lockstep topics, so it never holds the graph back (a reliable reader would make
+the publishers wait for its acknowledgements); the run status is subscribed latched.
+
+:class:`LiveStream` has no ROS dependency: ``replay BAG --foxglove`` feeds it from a bag.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from heli_ft_control import topics
+from heli_ft_control.stamps import NS_PER_S, header_stamp_ns
+
+DEFAULT_PORT = 8765
+DEFAULT_HOST = "127.0.0.1"
+TRACKING_ERROR = "/heli/tracking_error"
+TF = "/tf"
+POSE = "/heli/pose"
+REFERENCE_POSE = "/heli/reference_pose"
+SCENE = "/heli/scene"
+WORLD, NED, BODY, REF_FRAME = "world", "ned", "base_link", "reference"
+PATH_EVERY = 10        # steps between path points
+SCENE_EVERY = 40       # steps between scene updates (5 per simulated second at 5 ms)
+FORWARDED = {t: ty for t, ty in topics.RECORDED.items() if t != topics.CLOCK}   # /clock -> broadcast_time
+RUN_STATES = {0: "running", 1: "finished", 2: "diverged", 3: "failed"}
+
+TRACKING_ERROR_SCHEMA = {
+    "type": "object",
+    "title": "heli_ft_control tracking error e = P - P_d, earth NED [m]",
+    "properties": {"t": {"type": "number"}, "step": {"type": "integer"}, "x": {"type": "number"},
+                   "y": {"type": "number"}, "z": {"type": "number"}, "norm": {"type": "number"}},
+}
+
+
+def quat_zyx(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of R = Rz(yaw) Ry(pitch) Rx(roll), the body-to-earth rotation of the state."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy)
+
+
+class LiveStream:
+    """A Foxglove WebSocket server with the graph's channels; feed it with :meth:`message`."""
+
+    def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
+                 schemas: dict[str, tuple[str, str]] | None = None, name: str = "heli_ft_control") -> None:
+        """``schemas``: topic -> (ros type, ros2msg text); default: every recorded topic."""
+        import foxglove
+        from foxglove import Capability, Channel, Schema
+        from foxglove.channels import FrameTransformsChannel, PoseInFrameChannel, SceneUpdateChannel
+
+        from heli_ft_control.bag.cdr import Decoder, plan_for
+
+        self.fg = foxglove
+        if schemas is None:
+            from heli_ft_control.bag.msgdefs import full_msgdef
+            schemas = {t: (ty, full_msgdef(ty)) for t, ty in FORWARDED.items()}
+        self.ctx = foxglove.Context()
+        self.server = foxglove.start_server(name=name, host=host, port=port, context=self.ctx,
+                                            capabilities=[Capability.Time])
+        self.port = self.server.port
+        self.raw = {}
+        self.types = {}
+        decoders = {}
+        for topic, (ros_type, msgdef) in schemas.items():
+            self.raw[topic] = Channel(topic, message_encoding="cdr", context=self.ctx,
+                                      schema=Schema(name=ros_type, encoding="ros2msg", data=msgdef.encode()))
+            self.types[topic] = ros_type
+            plan = plan_for(msgdef)
+            if plan is not None:
+                decoders[topic] = Decoder(plan)
+        self._dec_state = decoders.get(topics.STATE)
+        self._dec_ref = decoders.get(topics.REFERENCE)
+        self.error = Channel(TRACKING_ERROR, schema=TRACKING_ERROR_SCHEMA, context=self.ctx)
+        self.tf = FrameTransformsChannel(TF, context=self.ctx)
+        self.pose = PoseInFrameChannel(POSE, context=self.ctx)
+        self.ref_pose = PoseInFrameChannel(REFERENCE_POSE, context=self.ctx)
+        self.scene = SceneUpdateChannel(SCENE, context=self.ctx)
+        self._derived = (self.error, self.tf, self.pose, self.ref_pose, self.scene)
+        self.refs: dict[int, tuple[tuple[float, ...], float]] = {}   # stamp [ns] -> (P_d, psi_d)
+        self.ref_path: list[tuple[float, float, float]] = []
+        self.flown: list[tuple[float, float, float]] = []
+        self._ref_count = 0
+        self._state_name = None
+        self.forwarded = 0
+
+    # --- feeding ---------------------------------------------------------------------------
+    def message(self, topic: str, raw: bytes, log_time_ns: int) -> None:
+        """Forward one raw CDR message of ``topic``; derive error, transforms and scene from it."""
+        ch = self.raw.get(topic)
+        if ch is not None and ch.has_sinks():
+            ch.log(bytes(raw), log_time=log_time_ns)
+            self.forwarded += 1
+        if topic == topics.REFERENCE and self._dec_ref is not None:
+            self._on_reference(raw)
+        elif topic == topics.STATE and self._dec_state is not None:
+            self._on_state(raw, log_time_ns)
+        elif topic == topics.STATUS:
+            self._on_status(raw)
+        elif topic == topics.CLOCK:
+            self.server.broadcast_time(log_time_ns)
+
+    def _wanted(self) -> bool:
+        return any(c.has_sinks() for c in self._derived)
+
+    def _on_reference(self, raw: bytes) -> None:
+        # always kept (the reference runs up to 200 steps ahead, so a client that subscribes
+        # late still gets the tracking error); pruned as the states pass
+        d = self._dec_ref(raw)
+        self.refs[d["header"]] = (d["position"], d["yaw"])       # matched to the state by stamp
+        self._ref_count += 1
+        if self._ref_count % PATH_EVERY == 0:
+            self.ref_path.append(d["position"])
+
+    def _on_state(self, raw: bytes, log_time_ns: int) -> None:
+        self.server.broadcast_time(log_time_ns)
+        stamp = header_stamp_ns(raw)
+        ref = self.refs.pop(stamp, None)
+        while self.refs and min(self.refs) < stamp:
+            del self.refs[min(self.refs)]
+        if not self._wanted():
+            return
+        d = self._dec_state(raw)
+        k = int(d["step"])
+        p = d["position"]
+        m = self.fg.messages
+        ts = m.Timestamp(sec=log_time_ns // NS_PER_S, nsec=log_time_ns % NS_PER_S)
+        q = quat_zyx(*d["euler"])
+        pos, rot = m.Vector3(x=p[0], y=p[1], z=p[2]), m.Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])
+        body = m.Pose(position=pos, orientation=rot)
+        transforms = [m.FrameTransform(timestamp=ts, parent_frame_id=WORLD, child_frame_id=NED,
+                                       translation=m.Vector3(x=0.0, y=0.0, z=0.0),
+                                       rotation=m.Quaternion(x=1.0, y=0.0, z=0.0, w=0.0)),
+                      m.FrameTransform(timestamp=ts, parent_frame_id=NED, child_frame_id=BODY,
+                                       translation=pos, rotation=rot)]
+        self.pose.log(m.PoseInFrame(timestamp=ts, frame_id=NED, pose=body), log_time=log_time_ns)
+        if ref is not None:
+            pd, yaw = ref
+            e = (p[0] - pd[0], p[1] - pd[1], p[2] - pd[2])
+            self.error.log({"t": log_time_ns / NS_PER_S, "step": k, "x": e[0], "y": e[1], "z": e[2],
+                            "norm": math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)}, log_time=log_time_ns)
+            qr = quat_zyx(0.0, 0.0, yaw)
+            rp, rq = m.Vector3(x=pd[0], y=pd[1], z=pd[2]), m.Quaternion(x=qr[0], y=qr[1], z=qr[2], w=qr[3])
+            rpose = m.Pose(position=rp, orientation=rq)
+            transforms.append(m.FrameTransform(timestamp=ts, parent_frame_id=NED, child_frame_id=REF_FRAME,
+                                               translation=rp, rotation=rq))
+            self.ref_pose.log(m.PoseInFrame(timestamp=ts, frame_id=NED, pose=rpose), log_time=log_time_ns)
+        self.tf.log(m.FrameTransforms(transforms=transforms), log_time=log_time_ns)
+        if k % PATH_EVERY == 0:
+            self.flown.append(tuple(p))
+        if k % SCENE_EVERY == 0:
+            self.scene.log(self._scene(ts), log_time=log_time_ns)
+
+    def _scene(self, ts):
+        m = self.fg.messages
+        unit = m.Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)
+        ident = m.Pose(position=m.Vector3(x=0.0, y=0.0, z=0.0), orientation=unit)
+
+        def line(points, color):
+            return m.LinePrimitive(type=m.LinePrimitiveLineType.LineStrip, pose=ident, thickness=3.0,
+                                   scale_invariant=True, color=color,
+                                   points=[m.Point3(x=a, y=b, z=c) for a, b, c in points])
+        heli = m.SceneEntity(timestamp=ts, frame_id=BODY, id="helicopter", frame_locked=True, cubes=[
+            m.CubePrimitive(pose=ident, size=m.Vector3(x=1.2, y=0.3, z=0.4), color=m.Color(r=0.9, g=0.5, b=0.1, a=1.0)),
+            m.CubePrimitive(pose=m.Pose(position=m.Vector3(x=0.0, y=0.0, z=-0.3),
+                                        orientation=unit),
+                            size=m.Vector3(x=1.6, y=1.6, z=0.02), color=m.Color(r=0.3, g=0.3, b=0.3, a=0.6))])
+        paths = m.SceneEntity(timestamp=ts, frame_id=NED, id="paths", lines=[
+            line(self.ref_path, m.Color(r=0.2, g=0.8, b=0.2, a=1.0)),
+            line(self.flown, m.Color(r=0.9, g=0.2, b=0.2, a=1.0))])
+        return m.SceneUpdate(entities=[heli, paths])
+
+    def _on_status(self, raw: bytes) -> None:
+        from heli_ft_control.bag.msgdefs import typestore
+        try:
+            st = typestore().deserialize_cdr(bytes(raw), self.types.get(topics.STATUS, "heli_msgs/msg/RunStatus"))
+        except Exception:  # noqa: BLE001 - a foreign status type: forwarded raw, not summarised
+            return
+        name = RUN_STATES.get(int(st.state), str(st.state))
+        if name == self._state_name:
+            return
+        self._state_name = name
+        level = {"running": self.fg.websocket.StatusLevel.Info, "finished": self.fg.websocket.StatusLevel.Info}.get(
+            name, self.fg.websocket.StatusLevel.Error)
+        text = f"run {name} at t = {st.sim_time:.2f} s" + (f": {st.reason}" if st.reason else "")
+        self.server.publish_status(text, level, id="run")
+
+    def close(self) -> None:
+        if self.server is not None:
+            self.server.stop()
+            self.server = None
+
+
+def address(host: str, port: int) -> str:
+    return f"ws://{host}:{port}"
+
+
+# --- the ROS node -------------------------------------------------------------------------
+def _make_node(stream: LiveStream):
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    from heli_ft_control.ros.qos import LATCHED_QOS
+
+    live_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
+                          reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+    node = Node("foxglove_bridge")
+    subs = []
+    for topic, ros_type in topics.RECORDED.items():
+        pkg, _, name = ros_type.split("/")
+        cls = getattr(__import__(f"{pkg}.msg", fromlist=[name]), name)
+        qos = LATCHED_QOS if topic in (topics.STATUS, topics.GUARD) else live_qos
+
+        def cb(data, topic=topic) -> None:
+            stream.message(topic, data, header_stamp_ns(data))
+        subs.append(node.create_subscription(cls, topic, cb, qos, raw=True))
+    node._heli_subs = subs
+    return node
+
+
+def main(argv: list[str] | None = None) -> int:
+    import signal
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
+    from rclpy.utilities import remove_ros_args
+
+    from heli_ft_control.ros import common
+
+    argv = sys.argv if argv is None else argv
+    ap = argparse.ArgumentParser(prog="foxglove_bridge", description="Stream the heli_ft_control graph to "
+                                 "Foxglove (Foxglove WebSocket protocol).")
+    ap.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"TCP port (default {DEFAULT_PORT})")
+    ap.add_argument("--host", default=DEFAULT_HOST, help=f"address to bind (default {DEFAULT_HOST})")
+    args = ap.parse_args(remove_ros_args(argv)[1:])
+    try:
+        stream = LiveStream(args.host, args.port)
+    except Exception as exc:  # noqa: BLE001 - the SDK raises RuntimeError/OSError-like errors on bind
+        print(f"foxglove_bridge: error: cannot serve on {address(args.host, args.port)}: {exc}", file=sys.stderr,
+              flush=True)
+        return 2
+    print(f"foxglove_bridge: serving {address(args.host, stream.port)}", flush=True)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, common._request_stop)
+    signal.signal(signal.SIGTERM, common._request_stop)
+    node = None
+    try:
+        node = _make_node(stream)
+        executor = common.make_executor()
+        executor.add_node(node)
+        while common.running():
+            common.spin_once(executor, common.POLL)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        print(f"foxglove_bridge: {stream.forwarded} messages forwarded", flush=True)
+        stream.close()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,172 @@
+"""Live view: `sil --foxglove` and `replay --foxglove` speak the Foxglove WebSocket protocol.
+
+A real client (the `websockets` package, subprotocol foxglove.sdk.v1 of foxglove-sdk 0.30)
+connects to the running graph, reads the channel advertisements with their schemas,
+subscribes, and decodes the streamed state messages; they must equal the bag's.
+"""
+from __future__ import annotations
+
+import asyncio
+import json
+import socket
+import struct
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from graph_util import batch_of, exe, run_sil, short_config
+from heli_ft_control import topics
+from heli_ft_control.bag.cdr import Decoder, plan_for
+from heli_ft_control.bag.msgdefs import full_msgdef
+
+SUBPROTOCOL = "foxglove.sdk.v1"
+OP_MESSAGE_DATA = 0x01
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+async def _client(port: int, proc: subprocess.Popen, timeout: float) -> tuple[dict, dict[int, list]]:
+    """Connect (retrying while the bridge starts), subscribe to every channel, collect until the
+    server goes away or ``proc`` ends. Returns ({topic: channel}, {channel id: [(log time, payload)]})."""
+    import websockets
+
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], open_timeout=2)
+            break
+        except (OSError, asyncio.TimeoutError, websockets.exceptions.InvalidHandshake):
+            if time.monotonic() > deadline or proc.poll() is not None:
+                raise AssertionError("could not connect to the live view")
+            await asyncio.sleep(0.05)
+    assert ws.subprotocol == SUBPROTOCOL
+    channels: dict[str, dict] = {}
+    by_sub: dict[int, int] = {}
+    data: dict[int, list] = {}
+    next_sub = 1
+    try:
+        while time.monotonic() < deadline:
+            try:
+                msg = await asyncio.wait_for(ws.recv(), timeout=0.5)
+            except asyncio.TimeoutError:
+                if proc.poll() is not None:
+                    break
+                continue
+            except websockets.exceptions.ConnectionClosed:
+                break
+            if isinstance(msg, str):
+                d = json.loads(msg)
+                if d["op"] == "advertise":
+                    subs = []
+                    for ch in d["channels"]:
+                        channels[ch["topic"]] = ch
+                        by_sub[next_sub] = ch["id"]
+                        subs.append({"id": next_sub, "channelId": ch["id"]})
+                        next_sub += 1
+                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+            elif msg[0] == OP_MESSAGE_DATA:
+                sub, log_time = struct.unpack_from("<IQ", msg, 1)
+                data.setdefault(by_sub[sub], []).append((log_time, bytes(msg[13:])))
+    finally:
+        await ws.close()
+    return channels, data
+
+
+def _bag_states(folder: Path) -> dict[int, bytes]:
+    from rosbags.highlevel import AnyReader
+    with AnyReader([folder]) as reader:
+        conns = [c for c in reader.connections if c.topic == topics.STATE]
+        return {ts: bytes(raw) for _, ts, raw in reader.messages(connections=conns)}
+
+
+def _check_stream(channels: dict, data: dict, bag: Path) -> int:
+    # advertisements: every recorded topic with its ros2msg schema, plus the derived channels
+    st = channels[topics.STATE]
+    assert st["encoding"] == "cdr" and st["schemaEncoding"] == "ros2msg"
+    assert st["schemaName"] == "heli_msgs/msg/HeliState"
+    assert st["schema"] == full_msgdef("heli_msgs/msg/HeliState")
+    for topic in (topics.REFERENCE, topics.ESTIMATE, topics.TRUTH, topics.COMMAND, topics.STATUS):
+        assert channels[topic]["schemaEncoding"] == "ros2msg", topic
+    assert channels["/tf"]["schemaName"] == "foxglove.FrameTransforms"
+    assert channels["/heli/tracking_error"]["encoding"] == "json"
+    # the streamed states, decoded with the advertised schema, equal the bag's
+    dec = Decoder(plan_for(st["schema"]))
+    recorded = _bag_states(bag)
+    got = data.get(st["id"], [])
+    assert len(got) >= 100, f"only {len(got)} state messages streamed"
+    for log_time, payload in got:
+        live, rec = dec(payload), dec(recorded[log_time])
+        assert live == rec
+        assert live["header"] == log_time
+    # transforms and tracking error arrived too
+    assert data.get(channels["/tf"]["id"]) and data.get(channels["/heli/tracking_error"]["id"])
+    err = json.loads(data[channels["/heli/tracking_error"]["id"]][-1][1])
+    assert set(err) >= {"x", "y", "z", "norm", "step"}
+    return len(got)
+
+
+def test_sil_foxglove_streams_the_running_graph(tmp_path, graph_env):
+    port = free_port()
+    cfg = short_config(tmp_path, seed=1, duration=3.0)
+    proc = subprocess.Popen([exe("sil"), "--progress", "never", "--controller", "ft_do", "--config", str(cfg),
+                             "--out", str(tmp_path / "bags"), "--foxglove", str(port)],
+                            env=graph_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        channels, data = asyncio.run(_client(port, proc, timeout=120))
+        out, _ = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, out
+    assert f"live view on ws://127.0.0.1:{port}" in out
+    bag = batch_of(tmp_path / "bags") / "ft_do"
+    _check_stream(channels, data, bag)
+    # the bridge's own log says it served and stopped cleanly
+    log = (batch_of(tmp_path / "bags") / "logs" / "ft_do" / "foxglove_bridge.log").read_text()
+    assert f"serving ws://127.0.0.1:{port}" in log and "messages forwarded" in log
+
+
+def test_sil_foxglove_refuses_a_busy_port_before_starting(tmp_path, graph_env):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        res = run_sil(["--controller", "ft_do", "--out", str(tmp_path / "bags"), "--foxglove", str(port)], graph_env,
+                      timeout=60)
+    assert res.returncode == 2
+    assert f"--foxglove: cannot serve on 127.0.0.1:{port}" in res.stderr
+    assert not (tmp_path / "bags").exists() or not any((tmp_path / "bags").rglob("*.mcap"))
+
+
+@pytest.fixture(scope="module")
+def short_bag(tmp_path_factory):
+    from heli_ft_control.ros.domain import graph_environment, lease_domain
+    tmp = tmp_path_factory.mktemp("foxbag")
+    cfg = short_config(tmp, seed=3, duration=2.0)
+    with lease_domain() as lease:
+        res = run_sil(["--controller", "ft", "--config", str(cfg), "--out", str(tmp / "bags")],
+                      graph_environment(lease.domain_id))
+    assert res.returncode == 0, res.stdout + res.stderr
+    return batch_of(tmp / "bags") / "ft"
+
+
+def test_replay_foxglove_streams_a_bag(short_bag, graph_env):
+    port = free_port()
+    proc = subprocess.Popen([exe("replay"), str(short_bag), "--foxglove", str(port), "--delay", "1.0"],
+                            env=graph_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        channels, data = asyncio.run(_client(port, proc, timeout=120))
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, out
+    _check_stream(channels, data, short_bag)

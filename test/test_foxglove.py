@@ -21,6 +21,8 @@ from heli_ft_control import topics
 from heli_ft_control.bag.cdr import Decoder, plan_for
 from heli_ft_control.bag.msgdefs import full_msgdef
 
+REPO = Path(__file__).resolve().parent.parent
+LAYOUT = REPO / "foxglove" / "heli_ft_control.json"
 SUBPROTOCOL = "foxglove.sdk.v1"
 OP_MESSAGE_DATA = 0x01
 
@@ -85,7 +87,7 @@ def _bag_states(folder: Path) -> dict[int, bytes]:
         return {ts: bytes(raw) for _, ts, raw in reader.messages(connections=conns)}
 
 
-def _check_stream(channels: dict, data: dict, bag: Path) -> int:
+def _check_stream(channels: dict, data: dict, bag: Path, first_step: int | None = None) -> int:
     # advertisements: every recorded topic with its ros2msg schema, plus the derived channels
     st = channels[topics.STATE]
     assert st["encoding"] == "cdr" and st["schemaEncoding"] == "ros2msg"
@@ -100,6 +102,7 @@ def _check_stream(channels: dict, data: dict, bag: Path) -> int:
     recorded = _bag_states(bag)
     got = data.get(st["id"], [])
     assert len(got) >= 100, f"only {len(got)} state messages streamed"
+    assert first_step is None or min(t for t, _ in got) == first_step
     for log_time, payload in got:
         live, rec = dec(payload), dec(recorded[log_time])
         assert live == rec
@@ -108,7 +111,43 @@ def _check_stream(channels: dict, data: dict, bag: Path) -> int:
     assert data.get(channels["/tf"]["id"]) and data.get(channels["/heli/tracking_error"]["id"])
     err = json.loads(data[channels["/heli/tracking_error"]["id"]][-1][1])
     assert set(err) >= {"x", "y", "z", "norm", "step"}
+    # every topic the shipped layout shows is advertised
+    missing = layout_topics() - set(channels)
+    assert not missing, f"layout names topics the live view does not advertise: {missing}"
     return len(got)
+
+
+def layout_topics() -> set[str]:
+    """Topics named by the shipped layout (plot paths, indicator, raw messages, 3D topics)."""
+    found = set()
+
+    def walk(x):
+        if isinstance(x, dict):
+            for k, v in x.items():
+                if k in ("value", "path", "topicPath") and isinstance(v, str) and v.startswith("/"):
+                    found.add(v.split(".", 1)[0])
+                if k == "topics" and isinstance(v, dict):
+                    found.update(v)
+                walk(v)
+        elif isinstance(x, list):
+            for v in x:
+                walk(v)
+    walk(json.loads(LAYOUT.read_text()))
+    return found
+
+
+def test_shipped_layout_is_generated_by_make_layout_and_installed():
+    import importlib.util
+    from ament_index_python.packages import get_package_share_directory
+    spec = importlib.util.spec_from_file_location("make_layout", REPO / "foxglove" / "make_layout.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert LAYOUT.read_text() == mod.render(), "run python foxglove/make_layout.py"
+    installed = Path(get_package_share_directory("heli_ft_control")) / "foxglove" / LAYOUT.name
+    assert installed.read_text() == LAYOUT.read_text()
+    topics_shown = layout_topics()
+    assert {topics.STATE, topics.REFERENCE, "/heli/tracking_error", topics.ESTIMATE, topics.TRUTH,
+            topics.COMMAND, topics.STATUS, "/heli/scene"} <= topics_shown
 
 
 def test_sil_foxglove_streams_the_running_graph(tmp_path, graph_env):
@@ -127,7 +166,7 @@ def test_sil_foxglove_streams_the_running_graph(tmp_path, graph_env):
     assert proc.returncode == 0, out
     assert f"live view on ws://127.0.0.1:{port}" in out
     bag = batch_of(tmp_path / "bags") / "ft_do"
-    _check_stream(channels, data, bag)
+    _check_stream(channels, data, bag, first_step=0)     # the plant waited for the bridge
     # the bridge's own log says it served and stopped cleanly
     log = (batch_of(tmp_path / "bags") / "logs" / "ft_do" / "foxglove_bridge.log").read_text()
     assert f"serving ws://127.0.0.1:{port}" in log and "messages forwarded" in log

@@ -25,7 +25,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from heli_ft_control.bag.read import read_run
-from heli_ft_control.config import COMMON, default_config_path, load_run_config, read_param_file, write_param_file
+from heli_ft_control.config import (COMMON, default_config_path, load_run_config, read_param_file, resolve,
+                                    write_param_file)
 from heli_ft_control.control.controllers import MODES
 from heli_ft_control.ros.domain import graph_environment, lease_domain
 from heli_ft_control.ros.graph import RunOutcome, executable, run_graph
@@ -134,6 +135,15 @@ def check_foxglove(args) -> None:
         s.close()
 
 
+def foxglove_params(args, params: Path) -> None:
+    """With --foxglove, the plant also waits for the bridge (so the view sees every step)."""
+    if args.foxglove is None:
+        return
+    sections = read_param_file(params)
+    wait_for = resolve(sections, "plant")["wait_for"]
+    write_param_file(sections, {"plant": {"wait_for": f"{wait_for},foxglove_bridge"}}, params)
+
+
 def foxglove_extra(args) -> dict[str, list[str]]:
     """The bridge process for run_graph's ``extra`` (empty without --foxglove)."""
     if args.foxglove is None:
@@ -195,6 +205,7 @@ def main(argv: list[str] | None = None) -> int:
                       f"discovery {env['ROS_AUTOMATIC_DISCOVERY_RANGE']}, bag {batch / mode}", flush=True)
                 logs = batch / "logs" / mode
                 params = run_params(mode, args, cfg_path, batch, logs)
+                foxglove_params(args, params)
                 progress = Progress(args.progress, mode, load_run_config(params).duration)
                 if args.foxglove is not None:
                     print(f"sil: {mode}: live view on ws://{args.foxglove_host}:{args.foxglove} "

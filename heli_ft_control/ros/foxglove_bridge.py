@@ -18,7 +18,9 @@ reference it also publishes:
 Derived channels are computed only while a client subscribes to them; raw channels cost
 one ``has_sinks`` check per message without a client. The bridge subscribes BEST_EFFORT
 to the lockstep topics, so it never holds the graph back (a reliable reader would make
-the publishers wait for its acknowledgements); the run status is subscribed latched.
+the publishers wait for its acknowledgements); the run status is subscribed latched. It
+reports on ``/heli/ready`` like the nodes, and ``sil --foxglove`` adds it to the plant's
+``wait_for``, so the first step is not sent before the bridge's subscriptions are up.
 
 :class:`LiveStream` has no ROS dependency: ``replay BAG --foxglove`` feeds it from a bag.
 """
@@ -220,6 +222,7 @@ def address(host: str, port: int) -> str:
 
 # --- the ROS node -------------------------------------------------------------------------
 def _make_node(stream: LiveStream):
+    from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -238,6 +241,18 @@ def _make_node(stream: LiveStream):
             stream.message(topic, data, header_stamp_ns(data))
         subs.append(node.create_subscription(cls, topic, cb, qos, raw=True))
     node._heli_subs = subs
+    # start-up handshake: with `sil --foxglove` the plant also waits for this node, so the
+    # stream starts at step 0 (announced once every lockstep topic has a publisher)
+    from std_msgs.msg import String
+    ready = node.create_publisher(String, topics.READY, LATCHED_QOS)
+    lockstep = [t for t in topics.RECORDED if t not in (topics.CLOCK, topics.STATUS, topics.GUARD)]
+
+    def check() -> None:
+        if all(node.count_publishers(t) >= 1 for t in lockstep):
+            timer.cancel()
+            ready.publish(String(data=node.get_name()))
+    timer = node.create_timer(0.05, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    node._heli_ready = (ready, timer)
     return node
 
 

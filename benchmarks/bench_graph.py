@@ -1,8 +1,15 @@
 """Speed of the ROS 2 graph in lockstep: the full 30 s scenario through five processes.
 
 python benchmarks/bench_graph.py [--controller ft_do|ft|bs] [--duration S]
+    [--foxglove] [--repeat N]
 Prints the real-time factor, wall time per step and each node's CPU share (from
 /proc/<pid>/stat, sampled until the node exits).
+
+``--foxglove``: the live view's cost, measured in the same run: the graph without the
+bridge, with ``sil --foxglove`` and no client, and with a Foxglove WebSocket client
+subscribed to every channel (derived channels computed), N times each, interleaved;
+prints the median lockstep loop time per variant and its slow-down against the graph
+alone (target: <= 10 %). Timings on a shared machine are noisy.
 """
 from __future__ import annotations
 
@@ -20,7 +27,7 @@ from heli_ft_control.config import load_run_config
 from heli_ft_control.ros.domain import graph_environment, lease_domain
 
 TICK = os.sysconf("SC_CLK_TCK")
-NODES = ("plant", "reference", "observer", "controller", "recorder")
+NODES = ("plant", "reference", "observer", "controller", "recorder", "foxglove_bridge")
 
 
 def cpu_seconds(pid: int) -> float | None:
@@ -31,20 +38,17 @@ def cpu_seconds(pid: int) -> float | None:
         return None
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--controller", default="ft_do")
-    ap.add_argument("--duration", type=float, default=None)
-    args = ap.parse_args()
-    cfg = load_run_config()
-    duration = args.duration or cfg.duration
-    steps = int(round(duration / cfg.control_period))
+def run_once(controller: str, duration: float, foxglove: int | None = None, client: bool = False):
+    """One sil run: (lockstep loop wall [s], whole command [s], CPU s per node, bag run, messages the client got)."""
     out = Path(tempfile.mkdtemp(prefix="heli-bench-"))
     cpu: dict[str, float] = {}
+    got = [0]
     with lease_domain() as lease:
         env = graph_environment(lease.domain_id)
-        cmd = [sys.executable, "-m", "heli_ft_control.cli.sil", "--controller", args.controller, "--out", str(out),
+        cmd = [sys.executable, "-m", "heli_ft_control.cli.sil", "--controller", controller, "--out", str(out),
                "--progress", "never", "--duration", repr(duration)]
+        if foxglove is not None:
+            cmd += ["--foxglove", str(foxglove)]
         t0 = time.monotonic()
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         stop = threading.Event()
@@ -72,16 +76,112 @@ def main() -> None:
 
         th = threading.Thread(target=sample, daemon=True)
         th.start()
+        if client:
+            cl_thread = threading.Thread(target=lambda: got.__setitem__(0, subscribe_all(foxglove, proc)), daemon=True)
+            cl_thread.start()
         text, _ = proc.communicate()
         stop.set()
         th.join()
+        if client:
+            cl_thread.join(timeout=30)
         total = time.monotonic() - t0
     if proc.returncode != 0:
         print(text)
         raise SystemExit(f"sil failed ({proc.returncode})")
-    run = read_run((out / "latest").resolve() / args.controller)
-    status = next(ln for ln in text.splitlines() if ln.startswith(f"sil: {args.controller}:") and "simulated" in ln)
+    run = read_run((out / "latest").resolve() / controller)
+    status = next(ln for ln in text.splitlines() if ln.startswith(f"sil: {controller}:") and "simulated" in ln)
     loop_wall = float(status.split(" simulated in ")[1].split(" s wall")[0])
+    return loop_wall, total, cpu, run, got[0]
+
+
+def subscribe_all(port: int, proc) -> int:
+    """A Foxglove WebSocket client (foxglove.sdk.v1) subscribed to every channel; messages received."""
+    import asyncio
+    import json
+
+    import websockets
+
+    async def go() -> int:
+        while True:
+            try:
+                ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"])
+                break
+            except OSError:
+                if proc.poll() is not None:
+                    return 0
+                await asyncio.sleep(0.05)
+        n, sub = 0, 0
+        async with ws:
+            while True:
+                try:
+                    m = await asyncio.wait_for(ws.recv(), timeout=0.5)
+                except asyncio.TimeoutError:
+                    if proc.poll() is not None:
+                        return n
+                    continue
+                except websockets.exceptions.ConnectionClosed:
+                    return n
+                if isinstance(m, str):
+                    d = json.loads(m)
+                    if d["op"] == "advertise":
+                        subs = []
+                        for ch in d["channels"]:
+                            sub += 1
+                            subs.append({"id": sub, "channelId": ch["id"]})
+                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+                else:
+                    n += 1
+    return asyncio.run(go())
+
+
+def free_port() -> int:
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def foxglove_comparison(controller: str, duration: float, steps: int, repeat: int) -> None:
+    import statistics
+    variants = {"graph alone": (None, False), "--foxglove, no client": (True, False),
+                "--foxglove, client on every channel": (True, True)}
+    loops: dict[str, list[float]] = {v: [] for v in variants}
+    cpu_bridge: dict[str, list[float]] = {v: [] for v in variants}
+    received = []
+    for _ in range(repeat):
+        for name, (fox, client) in variants.items():
+            loop, _, cpu, run, got = run_once(controller, duration, free_port() if fox else None, client)
+            loops[name].append(loop)
+            cpu_bridge[name].append(cpu.get("foxglove_bridge", 0.0))
+            if client:
+                received.append(got)
+    base = statistics.median(loops["graph alone"])
+    print(f"live view cost, controller {controller}, {duration:g} s simulated ({steps} steps), "
+          f"median of {repeat} interleaved runs each (shared machine: noisy)")
+    for name in variants:
+        med = statistics.median(loops[name])
+        print(f"  {name:<36} loop {med:6.2f} s  {med / steps * 1e3:.3f} ms/step  "
+              f"{100 * (med / base - 1):+6.1f} %  (runs: {', '.join(f'{x:.2f}' for x in loops[name])}; "
+              f"bridge CPU {statistics.median(cpu_bridge[name]):.2f} s)")
+    worst = max(statistics.median(v) for v in loops.values()) / base - 1
+    print(f"  client received {statistics.median(received):.0f} messages per run (median)")
+    print(f"  worst slow-down {100 * worst:+.1f} % (target <= 10 %): {'met' if worst <= 0.10 else 'NOT met'}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--controller", default="ft_do")
+    ap.add_argument("--duration", type=float, default=None)
+    ap.add_argument("--foxglove", action="store_true", help="measure the live view's cost (see the docstring)")
+    ap.add_argument("--repeat", type=int, default=3, help="--foxglove: runs per variant (default 3)")
+    args = ap.parse_args()
+    cfg = load_run_config()
+    duration = args.duration or cfg.duration
+    steps = int(round(duration / cfg.control_period))
+    if args.foxglove:
+        foxglove_comparison(args.controller, duration, steps, args.repeat)
+        return
+    loop_wall, total, cpu, run, _ = run_once(args.controller, duration)
     print(f"controller {args.controller}: {duration:g} s simulated, {steps} lockstep steps")
     print(f"  lockstep loop: {loop_wall:.2f} s wall = {duration / loop_wall:.2f}x real time, "
           f"{loop_wall / steps * 1e3:.3f} ms per step")

@@ -122,8 +122,6 @@ class LiveStream:
             self._on_state(raw, log_time_ns)
         elif topic == topics.STATUS:
             self._on_status(raw)
-        elif topic == topics.CLOCK:
-            self.server.broadcast_time(log_time_ns)
 
     def _wanted(self) -> bool:
         return any(c.has_sinks() for c in self._derived)
@@ -232,7 +230,7 @@ def _make_node(stream: LiveStream):
                           reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
     node = Node("foxglove_bridge")
     subs = []
-    for topic, ros_type in topics.RECORDED.items():
+    for topic, ros_type in FORWARDED.items():          # not /clock: the states carry the time
         pkg, _, name = ros_type.split("/")
         cls = getattr(__import__(f"{pkg}.msg", fromlist=[name]), name)
         qos = LATCHED_QOS if topic in (topics.STATUS, topics.GUARD) else live_qos

@@ -15,10 +15,13 @@ reference it also publishes:
 - ``/heli/scene`` (foxglove.SceneUpdate): a helicopter body, the flown path and the
   reference path, a few times a second of simulated time.
 
-Derived channels are computed only while a client subscribes to them; raw channels cost
-one ``has_sinks`` check per message without a client. The bridge subscribes BEST_EFFORT
-to the lockstep topics, so it never holds the graph back (a reliable reader would make
-the publishers wait for its acknowledgements); the run status is subscribed latched. It
+Derived channels are computed only while a client subscribes to them (transforms and
+poses every POSE_EVERY steps); raw channels cost one ``has_sinks`` check per message
+without a client. So that the live view never holds the graph back, the bridge runs at
+the lowest CPU priority (nice 19: it gets what the graph leaves idle) and subscribes
+BEST_EFFORT to the lockstep topics (a reliable reader would have the publishers keep and
+resend samples for it); when it falls behind, it skips samples. The run status is
+subscribed latched. It
 reports on ``/heli/ready`` like the nodes, and ``sil --foxglove`` adds it to the plant's
 ``wait_for``, so the first step is not sent before the bridge's subscriptions are up.
 
@@ -27,8 +30,8 @@ reports on ``/heli/ready`` like the nodes, and ``sil --foxglove`` adds it to the
 from __future__ import annotations
 
 import argparse
-import json
 import math
+import os
 import sys
 
 from heli_ft_control import topics
@@ -43,6 +46,8 @@ REFERENCE_POSE = "/heli/reference_pose"
 SCENE = "/heli/scene"
 WORLD, NED, BODY, REF_FRAME = "world", "ned", "base_link", "reference"
 PATH_EVERY = 10        # steps between path points
+POSE_EVERY = 2         # steps between transforms/poses (100 Hz of simulated time at 5 ms)
+NICE = 19              # the bridge's CPU priority: only what the graph leaves idle
 SCENE_EVERY = 40       # steps between scene updates (5 per simulated second at 5 ms)
 FORWARDED = {t: ty for t, ty in topics.RECORDED.items() if t != topics.CLOCK}   # /clock -> broadcast_time
 RUN_STATES = {0: "running", 1: "finished", 2: "diverged", 3: "failed"}
@@ -146,6 +151,14 @@ class LiveStream:
         d = self._dec_state(raw)
         k = int(d["step"])
         p = d["position"]
+        if k % PATH_EVERY == 0:
+            self.flown.append(tuple(p))
+        if ref is not None:
+            e = (p[0] - ref[0][0], p[1] - ref[0][1], p[2] - ref[0][2])
+            self.error.log({"t": log_time_ns / NS_PER_S, "step": k, "x": e[0], "y": e[1], "z": e[2],
+                            "norm": math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)}, log_time=log_time_ns)
+        if k % POSE_EVERY:
+            return
         m = self.fg.messages
         ts = m.Timestamp(sec=log_time_ns // NS_PER_S, nsec=log_time_ns % NS_PER_S)
         q = quat_zyx(*d["euler"])
@@ -159,9 +172,6 @@ class LiveStream:
         self.pose.log(m.PoseInFrame(timestamp=ts, frame_id=NED, pose=body), log_time=log_time_ns)
         if ref is not None:
             pd, yaw = ref
-            e = (p[0] - pd[0], p[1] - pd[1], p[2] - pd[2])
-            self.error.log({"t": log_time_ns / NS_PER_S, "step": k, "x": e[0], "y": e[1], "z": e[2],
-                            "norm": math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)}, log_time=log_time_ns)
             qr = quat_zyx(0.0, 0.0, yaw)
             rp, rq = m.Vector3(x=pd[0], y=pd[1], z=pd[2]), m.Quaternion(x=qr[0], y=qr[1], z=qr[2], w=qr[3])
             rpose = m.Pose(position=rp, orientation=rq)
@@ -169,8 +179,6 @@ class LiveStream:
                                                translation=rp, rotation=rq))
             self.ref_pose.log(m.PoseInFrame(timestamp=ts, frame_id=NED, pose=rpose), log_time=log_time_ns)
         self.tf.log(m.FrameTransforms(transforms=transforms), log_time=log_time_ns)
-        if k % PATH_EVERY == 0:
-            self.flown.append(tuple(p))
         if k % SCENE_EVERY == 0:
             self.scene.log(self._scene(ts), log_time=log_time_ns)
 
@@ -270,6 +278,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"TCP port (default {DEFAULT_PORT})")
     ap.add_argument("--host", default=DEFAULT_HOST, help=f"address to bind (default {DEFAULT_HOST})")
     args = ap.parse_args(remove_ros_args(argv)[1:])
+    os.nice(NICE)
     try:
         stream = LiveStream(args.host, args.port)
     except Exception as exc:  # noqa: BLE001 - the SDK raises RuntimeError/OSError-like errors on bind

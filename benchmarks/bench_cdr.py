@@ -10,9 +10,11 @@ message) it times, per message:
   rclpy     ``rclpy.serialization.deserialize_message`` (raw bytes -> ROS message object)
 and prints the best of R repeats of N decodes, the speed-up of fastcdr over the faster of
 the two libraries, and the verdict of the project's rule: keep fastcdr only for a
-measured gain >= 2x. fastcdr only covers flat types (a Header, then fixed-size fields);
-the others (diagnostics and status carry a string) are decoded by rosbags, because the
-generic string-capable path fastcdr had measured 1.0-1.1x of rosbags. Every decoder's values are checked against the others first.
+measured gain >= 2x. fastcdr is timed on every flat type (a Header, then fixed-size
+fields); the code uses it only where the fixed tail is >= MIN_TAIL_BYTES (state,
+reference, estimate), rosbags for the small command (measured 1.7-2.7x: not reliably 2x)
+and for the types with a string (diagnostics, status; the generic string-capable path
+fastcdr had measured 1.0-1.1x of rosbags). Every decoder's values are checked against the others first.
 Timings on a shared machine are noisy; take the best of several runs.
 """
 from __future__ import annotations
@@ -23,7 +25,7 @@ import time
 import numpy as np
 
 from heli_ft_control import topics
-from heli_ft_control.bag.cdr import Decoder, plan_for
+from heli_ft_control.bag.cdr import Decoder, LibraryDecoder, decoder_for, plan_for
 from heli_ft_control.bag.msgdefs import full_msgdef, typestore
 
 KEEP_RULE = 2.0
@@ -84,8 +86,10 @@ def main() -> None:
     for ros_type in sorted(set(topics.RECORDED.values())):
         cls = _class(ros_type)
         data = bytes(serialize_message(sample(ros_type)))
-        plan = plan_for(full_msgdef(ros_type))
+        plan = plan_for(full_msgdef(ros_type), min_tail_bytes=0)     # every flat type, to measure it
         dec = Decoder(plan) if plan is not None else None
+        used = "rosbags" if isinstance(decoder_for(ros_type, full_msgdef(ros_type), store), LibraryDecoder) \
+            else "fastcdr"
         # the decoders agree on the values before they are timed
         b, c = store.deserialize_cdr(data, ros_type), deserialize_message(data, cls)
         for name, v in (dec(data) if dec else {}).items():
@@ -106,12 +110,14 @@ def main() -> None:
         gain = min(t_rb, t_rc) / t_fast
         gains.append((gain, ros_type))
         print(f"{ros_type:<36}{len(data):>6}{t_fast * 1e6:>8.2f}us{t_rb * 1e6:>8.2f}us{t_rc * 1e6:>8.2f}us"
-              f"{gain:>7.1f}x   {'keep fastcdr' if gain >= KEEP_RULE else 'BELOW 2x'}")
-    worst, worst_type = min(gains)
-    verdict = ("keep fastcdr for the flat types" if worst >= KEEP_RULE
-               else f"fastcdr misses the {KEEP_RULE:g}x rule on {worst_type}: use the library there")
-    print(f"fastcdr vs the faster library on the flat (lockstep) types: {worst:.1f}x at worst, "
-          f"{max(gains)[0]:.1f}x at best; rule: keep only for >= {KEEP_RULE:g}x -> {verdict}")
+              f"{gain:>7.1f}x   {'>= 2x' if gain >= KEEP_RULE else 'BELOW 2x'}; the code uses {used}")
+    used = {t for _, t in gains if not isinstance(decoder_for(t, full_msgdef(t), store), LibraryDecoder)}
+    below = [t for g, t in gains if g < KEEP_RULE and t in used]
+    print(f"fastcdr vs the faster library on the flat types: {min(gains)[0]:.1f}x at worst, {max(gains)[0]:.1f}x "
+          f"at best; the code uses fastcdr for {', '.join(sorted(t.split('/')[-1] for t in used))} "
+          f"(tail >= MIN_TAIL_BYTES) and rosbags for the rest")
+    print("rule (keep fastcdr only for a measured gain >= 2x): "
+          + ("met in this run" if not below else f"NOT met in this run for {', '.join(below)}"))
 
 
 if __name__ == "__main__":

@@ -33,12 +33,34 @@ def test_unknown_type_is_named():
         full_msgdef("heli_msgs/NoSuchType")
 
 
-def test_fastcdr_covers_exactly_the_flat_lockstep_types():
+def test_fastcdr_covers_exactly_the_large_flat_lockstep_types():
     flat = {t for t in set(topics.RECORDED.values()) if plan_for(full_msgdef(t)) is not None}
     assert flat == {"heli_msgs/msg/HeliState", "heli_msgs/msg/TrajectoryReference",
-                    "heli_msgs/msg/DisturbanceEstimate", "heli_msgs/msg/ActuatorCommand"}
+                    "heli_msgs/msg/DisturbanceEstimate"}
     with pytest.raises(ValueError, match="not a flat message"):
         Decoder(plan_for(full_msgdef("heli_msgs/msg/RunStatus")))
+
+
+@pytest.mark.parametrize("ros_type", sorted(set(topics.RECORDED.values()) - {"rosgraph_msgs/msg/Clock"}))
+def test_both_decoders_give_the_same_flat_dict(ros_type):
+    """fastcdr (where the code uses it) and rosbags agree on real rclpy-serialized bytes."""
+    from rclpy.serialization import serialize_message
+
+    from heli_ft_control.bag.cdr import LibraryDecoder, decoder_for
+    from heli_ft_control.bag.msgdefs import typestore
+    pkg, _, name = ros_type.split("/")
+    msg = getattr(__import__(f"{pkg}.msg", fromlist=[name]), name)()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 3, 5_000_000
+    msg.header.frame_id = "ned"
+    for i, (field, kind) in enumerate(msg.get_fields_and_field_types().items()):
+        if kind.startswith("double["):
+            setattr(msg, field, [0.5 * i + j for j in range(len(getattr(msg, field)))])
+        elif kind == "double":
+            setattr(msg, field, 0.25 * i)
+    data = bytes(serialize_message(msg))
+    lib = LibraryDecoder(typestore(), ros_type)(data)
+    assert decoder_for(ros_type, full_msgdef(ros_type), typestore())(data) == lib
+    assert lib["header"] == 3_005_000_000 and lib["header.frame_id"] == "ned"
 
 
 def test_a_lease_also_holds_domain_coordinators_port():

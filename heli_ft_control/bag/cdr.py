@@ -2,11 +2,14 @@
 
 The bags' own ros2msg schema defines the layout, so nothing is assumed about the message
 version. The whole tail after the Header is one compiled ``struct`` per alignment, which
-is where the gain is: 2-5x faster than rosbags' ``deserialize_cdr`` and 6-11x faster than
-rclpy's ``deserialize_message`` for the lockstep topics (state, reference, estimate,
-command; ``python benchmarks/bench_cdr.py``). Types with a string or a nested type after
-the Header (diagnostics, status, /clock) measured no gain over rosbags (1.0-1.1x), so
-:func:`plan_for` gives ``None`` for them and the callers use rosbags instead.
+is where the gain is (``python benchmarks/bench_cdr.py``): for the large lockstep types
+(state, reference, estimate: 148-184 bytes) 2.3-5.3x faster than rosbags'
+``deserialize_cdr`` and 4-11x faster than rclpy's ``deserialize_message``. For the small
+actuator command (a 32-byte tail) the gain over rosbags measured 1.7-2.7x, not reliably
+the 2x the project asks for, and types with a string or nested type after the Header
+(diagnostics, status, /clock) measured 1.0-1.1x with the former generic path. So
+:func:`plan_for` gives ``None`` for those (tail under ``MIN_TAIL_BYTES``, or not flat)
+and :func:`decoder_for` / the bag reader use rosbags for them, with the same flat dict.
 """
 from __future__ import annotations
 
@@ -18,8 +21,12 @@ _PRIM = {"float64": ("d", 8), "float32": ("f", 4), "int64": ("q", 8), "uint64": 
          "byte": ("B", 1), "char": ("B", 1), "bool": ("?", 1), "boolean": ("?", 1)}
 
 
-def plan_for(msgdef: str):
-    """[(name, kind, fmt, size, count)] for the top-level type of a ros2msg schema, or None."""
+MIN_TAIL_BYTES = 64     # smaller fixed tails measured < 2x over rosbags
+
+
+def plan_for(msgdef: str, min_tail_bytes: int = MIN_TAIL_BYTES):
+    """[(name, kind, fmt, size, count)] for the top-level type of a ros2msg schema, or None
+    (not flat, or a fixed tail after the Header smaller than ``min_tail_bytes``)."""
     main = msgdef.split("\n" + "=" * 80 + "\n", 1)[0]
     plan = []
     for line in main.splitlines():
@@ -44,7 +51,45 @@ def plan_for(msgdef: str):
             return None
         fmt, size = _PRIM[base]
         plan.append((name, "array" if count else "prim", fmt, size, int(count) if count else 1))
-    return plan if len(plan) > 2 else None
+    if len(plan) <= 2 or sum(size * count for _, _, _, size, count in plan[2:]) < min_tail_bytes:
+        return None
+    return plan
+
+
+def to_flat(msg) -> dict:
+    """A rosbags-deserialized message as the flat dict :class:`Decoder` gives."""
+    out = {}
+    for name in msg.__dataclass_fields__:
+        if name.startswith("__") or name.isupper():
+            continue
+        v = getattr(msg, name)
+        if hasattr(v, "sec") and hasattr(v, "nanosec"):
+            out[name] = v.sec * 1_000_000_000 + v.nanosec
+        elif hasattr(v, "stamp"):
+            out[name] = v.stamp.sec * 1_000_000_000 + v.stamp.nanosec
+            out[name + ".frame_id"] = v.frame_id
+        elif hasattr(v, "tolist"):
+            out[name] = tuple(v.tolist())
+        else:
+            out[name] = v
+    return out
+
+
+class LibraryDecoder:
+    """Raw CDR -> flat dict through rosbags' typestore (for the types fastcdr does not cover)."""
+
+    def __init__(self, store, ros_type: str) -> None:
+        self.store = store
+        self.ros_type = ros_type
+
+    def __call__(self, data: bytes) -> dict:
+        return to_flat(self.store.deserialize_cdr(bytes(data), self.ros_type))
+
+
+def decoder_for(ros_type: str, msgdef: str, store):
+    """The faster measured decoder for ``ros_type``: fastcdr's :class:`Decoder` or rosbags'."""
+    plan = plan_for(msgdef)
+    return Decoder(plan) if plan is not None else LibraryDecoder(store, ros_type)
 
 
 class Decoder:

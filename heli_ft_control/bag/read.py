@@ -74,21 +74,8 @@ def read_metadata(path: Path) -> dict[str, dict[str, str]]:
 
 def _to_dict(msg) -> dict:
     """A rosbags-deserialized message as the flat dict fastcdr.decode gives."""
-    out = {}
-    for name in msg.__dataclass_fields__:
-        if name.startswith("__") or name.isupper():
-            continue
-        v = getattr(msg, name)
-        if hasattr(v, "sec") and hasattr(v, "nanosec"):
-            out[name] = v.sec * 1_000_000_000 + v.nanosec
-        elif hasattr(v, "stamp"):
-            out[name] = v.stamp.sec * 1_000_000_000 + v.stamp.nanosec
-            out[name + ".frame_id"] = v.frame_id
-        elif hasattr(v, "tolist"):
-            out[name] = tuple(v.tolist())
-        else:
-            out[name] = v
-    return out
+    from heli_ft_control.bag.cdr import to_flat
+    return to_flat(msg)
 
 
 def _vec(msgs, name):

@@ -118,14 +118,11 @@ class HeliNode(Node):
 
 
 def raw_decoder(ros_type: str):
-    """Decode raw CDR of ``ros_type`` into a flat dict (fastcdr): cheaper than rclpy's
-    deserialization into message objects on the per-step hot path."""
-    from heli_ft_control.bag.cdr import Decoder, plan_for
-    from heli_ft_control.bag.msgdefs import full_msgdef
-    plan = plan_for(full_msgdef(ros_type))
-    if plan is None:
-        raise RuntimeError(f"{ros_type} is not a flat message")
-    return Decoder(plan)
+    """Decode raw CDR of ``ros_type`` into a flat dict (fastcdr where it measured >= 2x faster,
+    else rosbags): cheaper than rclpy's deserialization into message objects on the hot path."""
+    from heli_ft_control.bag.cdr import decoder_for
+    from heli_ft_control.bag.msgdefs import full_msgdef, typestore
+    return decoder_for(ros_type, full_msgdef(ros_type), typestore())
 
 
 def finite(values) -> bool:

@@ -15,9 +15,11 @@ reference it also publishes:
 - ``/heli/scene`` (foxglove.SceneUpdate): a helicopter body, the flown path and the
   reference path, a few times a second of simulated time.
 
-Derived channels are computed only while a client subscribes to them (transforms and
-poses every POSE_EVERY steps); raw channels cost one ``has_sinks`` check per message
-without a client. So that the live view never holds the graph back, the bridge runs at
+The bridge subscribes to a graph topic only while a client subscribes to a channel made
+from it (the latched status always), so an idle live view costs the graph nothing per
+step; derived channels are computed only while a client subscribes to them (transforms
+and poses every POSE_EVERY steps). So that the live view never holds the graph back, the
+bridge runs at
 the lowest CPU priority (nice 19: it gets what the graph leaves idle) and subscribes
 BEST_EFFORT to the lockstep topics (a reliable reader would have the publishers keep and
 resend samples for it); when it falls behind, it skips samples. The run status is
@@ -32,6 +34,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import queue
 import sys
 
 from heli_ft_control import topics
@@ -73,8 +76,11 @@ class LiveStream:
     """A Foxglove WebSocket server with the graph's channels; feed it with :meth:`message`."""
 
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
-                 schemas: dict[str, tuple[str, str]] | None = None, name: str = "heli_ft_control") -> None:
-        """``schemas``: topic -> (ros type, ros2msg text); default: every recorded topic."""
+                 schemas: dict[str, tuple[str, str]] | None = None, name: str = "heli_ft_control",
+                 on_demand: "queue.SimpleQueue | None" = None) -> None:
+        """``schemas``: topic -> (ros type, ros2msg text); default: every recorded topic.
+        ``on_demand``: a queue that receives (source topic, +1/-1) whenever a client
+        subscribes to / unsubscribes from a channel fed by that topic (see :func:`sources`)."""
         import foxglove
         from foxglove import Capability, Channel, Schema
         from foxglove.channels import FrameTransformsChannel, PoseInFrameChannel, SceneUpdateChannel
@@ -86,8 +92,19 @@ class LiveStream:
             from heli_ft_control.bag.msgdefs import full_msgdef
             schemas = {t: (ty, full_msgdef(ty)) for t, ty in FORWARDED.items()}
         self.ctx = foxglove.Context()
+        listener = None
+        if on_demand is not None:
+            class Listener:
+                def on_subscribe(self, client, channel) -> None:
+                    for t in sources(channel.topic):
+                        on_demand.put((t, 1))
+
+                def on_unsubscribe(self, client, channel) -> None:
+                    for t in sources(channel.topic):
+                        on_demand.put((t, -1))
+            listener = Listener()
         self.server = foxglove.start_server(name=name, host=host, port=port, context=self.ctx,
-                                            capabilities=[Capability.Time])
+                                            capabilities=[Capability.Time], server_listener=listener)
         self.port = self.server.port
         self.raw = {}
         self.types = {}
@@ -222,44 +239,84 @@ class LiveStream:
             self.server = None
 
 
+def sources(channel: str) -> tuple[str, ...]:
+    """The graph topics a live channel is made from."""
+    if channel in (TRACKING_ERROR, TF, POSE, REFERENCE_POSE, SCENE):
+        return (topics.STATE, topics.REFERENCE)
+    return (channel,)
+
+
 def address(host: str, port: int) -> str:
     return f"ws://{host}:{port}"
 
 
 # --- the ROS node -------------------------------------------------------------------------
-def _make_node(stream: LiveStream):
-    from rclpy.clock import Clock, ClockType
-    from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+class _Subscriptions:
+    """The bridge's DDS subscriptions: the latched status always, every other topic only
+    while a Foxglove client subscribes to a channel made from it (like ROS' foxglove_bridge),
+    so an idle live view costs the graph nothing per step."""
 
-    from heli_ft_control.ros.qos import LATCHED_QOS
+    def __init__(self, node, stream: LiveStream, requests) -> None:
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    live_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
-                          reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
-    node = Node("foxglove_bridge")
-    subs = []
-    for topic, ros_type in FORWARDED.items():          # not /clock: the states carry the time
-        pkg, _, name = ros_type.split("/")
+        from heli_ft_control.ros.qos import LATCHED_QOS
+        self.node, self.stream, self.requests = node, stream, requests
+        self.live_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
+                                   reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+        self.latched_qos = LATCHED_QOS
+        self.count: dict[str, int] = {t: 0 for t in FORWARDED}
+        self.subs: dict[str, object] = {}
+        for t in (topics.STATUS, topics.GUARD):
+            self._subscribe(t)
+
+    def _subscribe(self, topic: str) -> None:
+        pkg, _, name = FORWARDED[topic].split("/")
         cls = getattr(__import__(f"{pkg}.msg", fromlist=[name]), name)
-        qos = LATCHED_QOS if topic in (topics.STATUS, topics.GUARD) else live_qos
+        qos = self.latched_qos if topic in (topics.STATUS, topics.GUARD) else self.live_qos
+        stream = self.stream
 
         def cb(data, topic=topic) -> None:
             stream.message(topic, data, header_stamp_ns(data))
-        subs.append(node.create_subscription(cls, topic, cb, qos, raw=True))
-    node._heli_subs = subs
-    # start-up handshake: with `sil --foxglove` the plant also waits for this node, so the
-    # stream starts at step 0 (announced once every lockstep topic has a publisher)
+        self.subs[topic] = self.node.create_subscription(cls, topic, cb, qos, raw=True)
+
+    def apply(self) -> None:
+        """Create/destroy subscriptions for the client requests queued by the server thread."""
+        while not self.requests.empty():
+            topic, delta = self.requests.get()
+            if topic not in self.count:
+                continue
+            self.count[topic] = max(0, self.count[topic] + delta)
+            if topic in (topics.STATUS, topics.GUARD):
+                continue
+            if self.count[topic] and topic not in self.subs:
+                self._subscribe(topic)
+            elif not self.count[topic] and topic in self.subs:
+                self.node.destroy_subscription(self.subs.pop(topic))
+
+
+def _make_node(stream: LiveStream, requests):
+    from rclpy.clock import Clock, ClockType
+    from rclpy.node import Node
     from std_msgs.msg import String
+
+    from heli_ft_control.ros.qos import LATCHED_QOS
+
+    node = Node("foxglove_bridge")
+    subs = _Subscriptions(node, stream, requests)
+    # start-up handshake: with `sil --foxglove` the plant also waits for this node, so a
+    # client connected by then sees the run from its first step (announced once every
+    # lockstep topic has a publisher)
     ready = node.create_publisher(String, topics.READY, LATCHED_QOS)
     lockstep = [t for t in topics.RECORDED if t not in (topics.CLOCK, topics.STATUS, topics.GUARD)]
 
     def check() -> None:
+        subs.apply()
         if all(node.count_publishers(t) >= 1 for t in lockstep):
             timer.cancel()
             ready.publish(String(data=node.get_name()))
     timer = node.create_timer(0.05, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
-    node._heli_ready = (ready, timer)
-    return node
+    node._heli_keep = (ready, timer)
+    return node, subs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -279,8 +336,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--host", default=DEFAULT_HOST, help=f"address to bind (default {DEFAULT_HOST})")
     args = ap.parse_args(remove_ros_args(argv)[1:])
     os.nice(NICE)
+    requests = queue.SimpleQueue()
     try:
-        stream = LiveStream(args.host, args.port)
+        stream = LiveStream(args.host, args.port, on_demand=requests)
     except Exception as exc:  # noqa: BLE001 - the SDK raises RuntimeError/OSError-like errors on bind
         print(f"foxglove_bridge: error: cannot serve on {address(args.host, args.port)}: {exc}", file=sys.stderr,
               flush=True)
@@ -291,10 +349,11 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, common._request_stop)
     node = None
     try:
-        node = _make_node(stream)
+        node, subs = _make_node(stream, requests)
         executor = common.make_executor()
         executor.add_node(node)
         while common.running():
+            subs.apply()
             common.spin_once(executor, common.POLL)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

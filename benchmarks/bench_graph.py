@@ -6,8 +6,9 @@ Prints the real-time factor, wall time per step and each node's CPU share (from
 /proc/<pid>/stat, sampled until the node exits).
 
 ``--foxglove``: the live view's cost, measured in the same run: the graph without the
-bridge, with ``sil --foxglove`` and no client, and with a Foxglove WebSocket client
-subscribed to every channel (derived channels computed), N times each, interleaved;
+bridge, with ``sil --foxglove`` and no client, with a Foxglove WebSocket client
+on the layout's Flight tab (state, reference, derived channels, status) and with one on
+every channel, N times each, interleaved;
 prints the median lockstep loop time per variant and its slow-down against the graph
 alone (target: <= 10 %). Timings on a shared machine are noisy.
 """
@@ -38,7 +39,11 @@ def cpu_seconds(pid: int) -> float | None:
         return None
 
 
-def run_once(controller: str, duration: float, foxglove: int | None = None, client: bool = False):
+FLIGHT_VIEW = {"/heli/state", "/heli/reference", "/heli/tracking_error", "/tf", "/heli/pose", "/heli/reference_pose",
+               "/heli/scene", "/heli/status"}   # the layout's Flight tab
+
+
+def run_once(controller: str, duration: float, foxglove: int | None = None, client: bool | set = False):
     """One sil run: (lockstep loop wall [s], whole command [s], CPU s per node, bag run, messages the client got)."""
     out = Path(tempfile.mkdtemp(prefix="heli-bench-"))
     cpu: dict[str, float] = {}
@@ -77,7 +82,9 @@ def run_once(controller: str, duration: float, foxglove: int | None = None, clie
         th = threading.Thread(target=sample, daemon=True)
         th.start()
         if client:
-            cl_thread = threading.Thread(target=lambda: got.__setitem__(0, subscribe_all(foxglove, proc)), daemon=True)
+            only = client if isinstance(client, set) else None
+            cl_thread = threading.Thread(target=lambda: got.__setitem__(0, subscribe_all(foxglove, proc, only)),
+                                         daemon=True)
             cl_thread.start()
         text, _ = proc.communicate()
         stop.set()
@@ -94,8 +101,9 @@ def run_once(controller: str, duration: float, foxglove: int | None = None, clie
     return loop_wall, total, cpu, run, got[0]
 
 
-def subscribe_all(port: int, proc) -> int:
-    """A Foxglove WebSocket client (foxglove.sdk.v1) subscribed to every channel; messages received."""
+def subscribe_all(port: int, proc, only: set | None = None) -> int:
+    """A Foxglove WebSocket client (foxglove.sdk.v1) subscribed to every channel (or those in
+    ``only``); messages received."""
     import asyncio
     import json
 
@@ -126,6 +134,8 @@ def subscribe_all(port: int, proc) -> int:
                     if d["op"] == "advertise":
                         subs = []
                         for ch in d["channels"]:
+                            if only is not None and ch["topic"] not in only:
+                                continue
                             sub += 1
                             subs.append({"id": sub, "channelId": ch["id"]})
                         await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
@@ -144,6 +154,7 @@ def free_port() -> int:
 def foxglove_comparison(controller: str, duration: float, steps: int, repeat: int) -> None:
     import statistics
     variants = {"graph alone": (None, False), "--foxglove, no client": (True, False),
+                "--foxglove, client on the Flight tab": (True, FLIGHT_VIEW),
                 "--foxglove, client on every channel": (True, True)}
     loops: dict[str, list[float]] = {v: [] for v in variants}
     cpu_bridge: dict[str, list[float]] = {v: [] for v in variants}
@@ -153,7 +164,7 @@ def foxglove_comparison(controller: str, duration: float, steps: int, repeat: in
             loop, _, cpu, run, got = run_once(controller, duration, free_port() if fox else None, client)
             loops[name].append(loop)
             cpu_bridge[name].append(cpu.get("foxglove_bridge", 0.0))
-            if client:
+            if client is True:
                 received.append(got)
     base = statistics.median(loops["graph alone"])
     print(f"live view cost, controller {controller}, {duration:g} s simulated ({steps} steps), "
@@ -164,7 +175,7 @@ def foxglove_comparison(controller: str, duration: float, steps: int, repeat: in
               f"{100 * (med / base - 1):+6.1f} %  (runs: {', '.join(f'{x:.2f}' for x in loops[name])}; "
               f"bridge CPU {statistics.median(cpu_bridge[name]):.2f} s)")
     worst = max(statistics.median(v) for v in loops.values()) / base - 1
-    print(f"  client received {statistics.median(received):.0f} messages per run (median)")
+    print(f"  client on every channel received {statistics.median(received):.0f} messages per run (median)")
     print(f"  worst slow-down {100 * worst:+.1f} % (target <= 10 %): {'met' if worst <= 0.10 else 'NOT met'}")
 
 

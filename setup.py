@@ -19,6 +19,7 @@ CONSOLE_SCRIPTS = {
     "replay": "heli_ft_control.cli.replay:main",
     "study": "heli_ft_control.cli.study:main",
     "bag-recover": "heli_ft_control.cli.bag_recover:main",
+    "foxglove_bridge": "heli_ft_control.ros.foxglove_bridge:main",
 }
 
 setup(
@@ -38,6 +39,8 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/config", sorted(glob.glob("config/*.yaml"))),
+        ("share/" + PACKAGE + "/launch", sorted(glob.glob("launch/*.launch.py"))),
+        ("share/" + PACKAGE + "/foxglove", sorted(glob.glob("foxglove/*.json"))),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

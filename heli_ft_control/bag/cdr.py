@@ -1,9 +1,15 @@
-"""A small CDR decoder for flat messages (a Header, primitives, fixed-size primitive arrays).
+"""A small CDR decoder for flat messages: a Header, then fixed-size primitives and arrays.
 
 The bags' own ros2msg schema defines the layout, so nothing is assumed about the message
-version; types the decoder does not cover (dynamic arrays, other nested types) get
-``None`` from :func:`plan_for` and are left to rosbags' generic deserializer. About ten
-times faster than the generic path for the recorder's topics.
+version. The whole tail after the Header is one compiled ``struct`` per alignment, which
+is where the gain is (``python benchmarks/bench_cdr.py``): for the large lockstep types
+(state, reference, estimate: 148-184 bytes) 2.3-5.3x faster than rosbags'
+``deserialize_cdr`` and 4-11x faster than rclpy's ``deserialize_message``. For the small
+actuator command (a 32-byte tail) the gain over rosbags measured 1.7-2.7x, not reliably
+the 2x the project asks for, and types with a string or nested type after the Header
+(diagnostics, status, /clock) measured 1.0-1.1x with the former generic path. So
+:func:`plan_for` gives ``None`` for those (tail under ``MIN_TAIL_BYTES``, or not flat)
+and :func:`decoder_for` / the bag reader use rosbags for them, with the same flat dict.
 """
 from __future__ import annotations
 
@@ -15,8 +21,12 @@ _PRIM = {"float64": ("d", 8), "float32": ("f", 4), "int64": ("q", 8), "uint64": 
          "byte": ("B", 1), "char": ("B", 1), "bool": ("?", 1), "boolean": ("?", 1)}
 
 
-def plan_for(msgdef: str):
-    """[(name, kind, fmt, size, count)] for the top-level type of a ros2msg schema, or None."""
+MIN_TAIL_BYTES = 64     # smaller fixed tails measured < 2x over rosbags
+
+
+def plan_for(msgdef: str, min_tail_bytes: int = MIN_TAIL_BYTES):
+    """[(name, kind, fmt, size, count)] for the top-level type of a ros2msg schema, or None
+    (not flat, or a fixed tail after the Header smaller than ``min_tail_bytes``)."""
     main = msgdef.split("\n" + "=" * 80 + "\n", 1)[0]
     plan = []
     for line in main.splitlines():
@@ -27,57 +37,68 @@ def plan_for(msgdef: str):
         if len(parts) < 2 or "=" in line:
             continue                                   # constants take no space
         ftype, name = parts[0], parts[1]
-        if ftype in ("std_msgs/Header", "Header", "builtin_interfaces/Time"):
+        if ftype in ("std_msgs/Header", "Header"):
+            if plan:
+                return None                            # only a leading Header is compiled
             plan.append((name, "time", "i I", 4, 1))
-            if ftype != "builtin_interfaces/Time":
-                plan.append((name + ".frame_id", "string", "", 4, 1))
+            plan.append((name + ".frame_id", "string", "", 4, 1))
             continue
         m = re.fullmatch(r"([a-z0-9]+)(\[(\d+)\])?", ftype)
         if not m:
             return None
         base, _, count = m.groups()
-        if base == "string" and count is None:
-            plan.append((name, "string", "", 4, 1))
-            continue
-        if base not in _PRIM:
+        if base not in _PRIM or not plan:
             return None
         fmt, size = _PRIM[base]
         plan.append((name, "array" if count else "prim", fmt, size, int(count) if count else 1))
+    if len(plan) <= 2 or sum(size * count for _, _, _, size, count in plan[2:]) < min_tail_bytes:
+        return None
     return plan
 
 
-def decode(plan, data: bytes) -> dict:
-    little = data[1] == 1
-    e = "<" if little else ">"
-    pos = 4
+def to_flat(msg) -> dict:
+    """A rosbags-deserialized message as the flat dict :class:`Decoder` gives."""
     out = {}
-    for name, kind, fmt, size, count in plan:
-        if kind == "time":
-            pos += (-(pos - 4)) % 4
-            sec, nsec = struct.unpack_from(e + "iI", data, pos)
-            pos += 8
-            out[name] = sec * 1_000_000_000 + nsec
-        elif kind == "string":
-            pos += (-(pos - 4)) % 4
-            (n,) = struct.unpack_from(e + "I", data, pos)
-            pos += 4
-            out[name] = data[pos:pos + max(0, n - 1)].decode("utf-8", "replace")
-            pos += n
+    for name in msg.__dataclass_fields__:
+        if name.startswith("__") or name.isupper():
+            continue
+        v = getattr(msg, name)
+        if hasattr(v, "sec") and hasattr(v, "nanosec"):
+            out[name] = v.sec * 1_000_000_000 + v.nanosec
+        elif hasattr(v, "stamp"):
+            out[name] = v.stamp.sec * 1_000_000_000 + v.stamp.nanosec
+            out[name + ".frame_id"] = v.frame_id
+        elif hasattr(v, "tolist"):
+            out[name] = tuple(v.tolist())
         else:
-            pos += (-(pos - 4)) % size
-            vals = struct.unpack_from(e + fmt * count, data, pos)
-            pos += size * count
-            out[name] = vals if kind == "array" else vals[0]
+            out[name] = v
     return out
 
 
+class LibraryDecoder:
+    """Raw CDR -> flat dict through rosbags' typestore (for the types fastcdr does not cover)."""
+
+    def __init__(self, store, ros_type: str) -> None:
+        self.store = store
+        self.ros_type = ros_type
+
+    def __call__(self, data: bytes) -> dict:
+        return to_flat(self.store.deserialize_cdr(bytes(data), self.ros_type))
+
+
+def decoder_for(ros_type: str, msgdef: str, store):
+    """The faster measured decoder for ``ros_type``: fastcdr's :class:`Decoder` or rosbags'."""
+    plan = plan_for(msgdef)
+    return Decoder(plan) if plan is not None else LibraryDecoder(store, ros_type)
+
+
 class Decoder:
-    """decode() for one plan, with the fixed tail after the Header compiled into one struct per alignment."""
+    """Raw CDR -> flat dict for one plan of :func:`plan_for` (Header stamp in ns, frame_id, fields)."""
 
     def __init__(self, plan) -> None:
+        if plan is None:
+            raise ValueError("not a flat message (a Header, then fixed-size primitives): use rosbags")
         self.plan = plan
-        self.fast = (len(plan) >= 2 and plan[0][1] == "time" and plan[1][1] == "string"
-                     and all(k in ("prim", "array") for _, k, _, _, _ in plan[2:]))
         self._tails: dict[tuple[bool, int], tuple[struct.Struct, list]] = {}
 
     def _tail(self, little: bool, phase: int):
@@ -99,8 +120,6 @@ class Decoder:
         return self._tails[key]
 
     def __call__(self, data: bytes) -> dict:
-        if not self.fast:
-            return decode(self.plan, data)
         little = data[1] == 1
         sec, nsec, n = struct.unpack_from("<iII" if little else ">iII", data, 4)
         pos = 16 + n

@@ -2,6 +2,7 @@
 
 sil [--controller ft_do|ft|bs|all] [--seed N] [--config FILE] [--duration S] [--out DIR]
     [--realtime] [--timeout S] [--progress auto|always|never] [--node-command NODE=COMMAND ...]
+    [--foxglove [PORT]] [--foxglove-host HOST]
     [--controller-node "COMMAND ..." [--label NAME]] [--observer-node "COMMAND ..." [--label NAME]]
 
 ``--controller-node`` / ``--observer-node`` add a run in which a user's process takes the
@@ -12,7 +13,8 @@ Each graph runs on its own free ROS_DOMAIN_ID (unless ROS_DOMAIN_ID is set) with
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (unless set). Runs land in
 ``<out>/<batch>/<mode>/`` (rosbag2 MCAP), node logs in ``<out>/<batch>/logs/``, the
 comparison table in ``<out>/<batch>/table.{md,csv,json}``; ``<out>/latest`` points at the
-batch. Exit status: 0 all runs finished, 1 a run diverged or failed (the message names the
+batch. ``--foxglove`` also streams each graph live to Foxglove (docs/GRAPH.md, "Live
+view"). Exit status: 0 all runs finished, 1 a run diverged or failed (the message names the
 node and the reason), 2 bad arguments or parameters (nothing started), 130 interrupted.
 If the recorder died and left its bag unclosed, the bag is recovered into
 ``<out>/<batch>/<mode>-recovered/`` (the original is kept) and the table uses that copy.
@@ -25,6 +27,7 @@ import re
 import shlex
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -32,11 +35,12 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from heli_ft_control.bag.read import read_run
-from heli_ft_control.config import COMMON, default_config_path, load_run_config, read_param_file, write_param_file
+from heli_ft_control.config import (COMMON, default_config_path, load_run_config, read_param_file, resolve,
+                                    write_param_file)
 from heli_ft_control.control.controllers import MODES
 from heli_ft_control.ros.domain import graph_environment, lease_domain
 from heli_ft_control.bag.recover import is_unclosed, recover
-from heli_ft_control.ros.graph import NODES, ExternalNode, RunOutcome, run_graph
+from heli_ft_control.ros.graph import NODES, ExternalNode, RunOutcome, executable, run_graph
 from heli_ft_control.errors import BagError, ConfigError
 from heli_ft_control.analysis.report import comparison, console_table, write_tables
 
@@ -215,7 +219,52 @@ def build_parser() -> argparse.ArgumentParser:
                     help="start NODE with COMMAND instead of its executable (e.g. on another host: "
                          "'controller=ssh -tt companion controller'); '--ros-args --params-file <run params>' "
                          "is appended; repeatable")
+    add_foxglove_args(ap)
     return ap
+
+
+# --- live view (sil --foxglove): the bridge runs as an extra process on each graph's domain ---
+FOXGLOVE_PORT = 8765
+
+
+def add_foxglove_args(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument("--foxglove", nargs="?", type=int, const=FOXGLOVE_PORT, default=None, metavar="PORT",
+                    help=f"stream the graph live to Foxglove on ws://HOST:PORT (default port {FOXGLOVE_PORT})")
+    ap.add_argument("--foxglove-host", default="127.0.0.1", metavar="HOST",
+                    help="address the live view binds (default 127.0.0.1: this machine only)")
+
+
+def check_foxglove(args) -> None:
+    """ConfigError unless --foxglove's port is valid and free on --foxglove-host."""
+    if args.foxglove is None:
+        return
+    if not 1 <= args.foxglove <= 65535:
+        raise ConfigError(f"--foxglove port must be in 1..65535, got {args.foxglove}")
+    s = socket.socket(socket.AF_INET6 if ":" in args.foxglove_host else socket.AF_INET, socket.SOCK_STREAM)
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        s.bind((args.foxglove_host, args.foxglove))
+    except OSError as exc:
+        raise ConfigError(f"--foxglove: cannot serve on {args.foxglove_host}:{args.foxglove}: {exc.strerror or exc}")
+    finally:
+        s.close()
+
+
+def foxglove_params(args, params: Path) -> None:
+    """With --foxglove, the plant also waits for the bridge (so the view sees every step)."""
+    if args.foxglove is None:
+        return
+    sections = read_param_file(params)
+    wait_for = resolve(sections, "plant")["wait_for"]
+    write_param_file(sections, {"plant": {"wait_for": f"{wait_for},foxglove_bridge"}}, params)
+
+
+def foxglove_extra(args) -> dict[str, list[str]]:
+    """The bridge process for run_graph's ``extra`` (empty without --foxglove)."""
+    if args.foxglove is None:
+        return {}
+    return {"foxglove_bridge": executable("foxglove_bridge") + ["--port", str(args.foxglove),
+                                                                "--host", args.foxglove_host]}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -234,6 +283,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"--timeout must be > 0, got {args.timeout}")
         externals = external_runs(args.external)
         commands = node_commands(args.node_command)
+        check_foxglove(args)
     except ConfigError as exc:
         print(f"sil: error: {exc}", file=sys.stderr)
         return 2
@@ -276,13 +326,18 @@ def main(argv: list[str] | None = None) -> int:
                       f"discovery {env['ROS_AUTOMATIC_DISCOVERY_RANGE']}, bag {batch / label}", flush=True)
                 logs = batch / "logs" / label
                 params = run_params(mode, args, cfg_path, batch, logs, label if ext else None)
+                foxglove_params(args, params)
                 if ext is not None:
                     print(f"sil: {label}: external {ext.role}: {ext.command} (log {logs / (ext.role + '.log')}; "
                           f"HELI_PARAMS_FILE={params})", flush=True)
                 progress = Progress(args.progress, label, load_run_config(params).duration)
+                if args.foxglove is not None:
+                    print(f"sil: {label}: live view on ws://{args.foxglove_host}:{args.foxglove} "
+                          "(Foxglove: Open connection; layout foxglove/heli_ft_control.json)", flush=True)
                 try:
                     oc = run_graph(label, params, batch / label, logs, env, domain, interrupted, progress.update,
-                                   commands=commands, external={ext.role: ext} if ext else None)
+                                   commands=commands, external={ext.role: ext} if ext else None,
+                                   extra=foxglove_extra(args))
                 finally:
                     progress.close()
             finally:

@@ -458,12 +458,16 @@ def ended_by_status(st, bag_folder: Path) -> int | None:
 def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[str, str], domain: int,
               interrupted: list, on_progress: Callable[[float, float], None] | None = None,
               commands: dict[str, list[str]] | None = None,
-              external: dict[str, ExternalNode] | None = None) -> RunOutcome:
+              external: dict[str, ExternalNode] | None = None,
+              extra: dict[str, list[str]] | None = None) -> RunOutcome:
     """Run the five nodes with ``params`` until the plant ends the run; the bag lands in ``bag_folder``.
 
     ``commands`` replaces a node's executable (name -> command). ``external`` replaces a
     node by a user's process (role -> ExternalNode; docs/CONTRACT.md). ``interrupted`` is a
-    list that a signal handler appends to. Every process is stopped before this returns.
+    list that a signal handler appends to. ``extra`` are further processes on the graph's
+    domain (name -> command, e.g. the Foxglove bridge): started before the nodes, stopped
+    with them; their death does not end the run but is reported. Every process is stopped
+    before this returns.
     """
     external = external or {}
     guard = None
@@ -473,7 +477,10 @@ def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[s
     watcher = None
     st = None
     t0 = time.monotonic()
+    extra = extra or {}
     try:
+        for name, command in extra.items():
+            nodes.start(name, params, command)
         for name in NODES:
             if name in external:
                 ext = external[name]
@@ -509,7 +516,7 @@ def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[s
                     out.status, out.message = "failed", why
                     guard.end_run(nodes, st, why, bag_folder, interrupted)
                     break
-            dead = nodes.dead(exclude=("plant",))
+            dead = nodes.dead(exclude=("plant",) + tuple(extra))
             if dead and plant.poll() is None:
                 n, code = dead[0]
                 why = last_error_line(nodes.log(n))
@@ -550,6 +557,10 @@ def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[s
     if rec is not None and rec.returncode not in (0, None) and not out.message.startswith("node 'recorder' died"):
         out.node_errors.append(f"node 'recorder' ended with {signal_name(rec.returncode)}: "
                                f"{last_error_line(nodes.log('recorder'))}")
+    for name in extra:
+        code = nodes.procs[name].returncode
+        if code not in (0, None, -signal.SIGINT):
+            out.node_errors.append(f"'{name}' ended with {signal_name(code)}: {last_error_line(nodes.log(name))}")
     out.wall = out.wall or (time.monotonic() - t0)
     if external:
         explain_external(out, external, nodes, started=st is not None)

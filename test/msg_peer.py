@@ -1,21 +1,27 @@
 """A separate process for the heli_msgs round-trip test.
 
 ``python msg_peer.py pub``  publishes one fully populated message of every heli_msgs type,
-                            repeatedly, until killed.
+                            repeatedly, until SIGINT/SIGTERM, then exits 0.
 ``python msg_peer.py sub``  prints each type's first received message as a JSON line, then
                             exits (status 1 after 30 s if any type is missing).
+Both exits are bounded (heli_ft_control.ros.shutdown).
 """
 from __future__ import annotations
 
 import json
+import signal
 import sys
+import threading
 import time
 
 import numpy as np
 import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 import heli_msgs.msg as hm
+from heli_ft_control.ros.shutdown import teardown
 
 TYPES = ["HeliState", "TrajectoryReference", "ActuatorCommand", "DisturbanceEstimate",
          "ControllerDiagnostics", "RunStatus"]
@@ -61,17 +67,22 @@ def to_plain(msg) -> dict:
 
 
 def main(role: str) -> int:
-    rclpy.init()
+    stop = threading.Event()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
     node = rclpy.create_node(f"msg_peer_{role}")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     if role == "pub":
         pubs = {t: node.create_publisher(getattr(hm, t), f"/roundtrip/{t}", qos) for t in TYPES}
         msgs = {t: filled(t) for t in TYPES}
-        while rclpy.ok():
+        while not stop.is_set():
             for t in TYPES:
                 pubs[t].publish(msgs[t])
-            rclpy.spin_once(node, timeout_sec=0.05)
-        return 0
+            executor.spin_once(timeout_sec=0.05)
+        return teardown("msg_peer pub", 0, node=node, executor=executor)
     got: dict[str, dict] = {}
 
     def make_cb(t: str):
@@ -81,14 +92,15 @@ def main(role: str) -> int:
                 print(json.dumps({"type": t, "msg": got[t]}), flush=True)
         return cb
 
-    subs = [node.create_subscription(getattr(hm, t), f"/roundtrip/{t}", make_cb(t), qos) for t in TYPES]
+    for t in TYPES:
+        node.create_subscription(getattr(hm, t), f"/roundtrip/{t}", make_cb(t), qos)
     deadline = time.monotonic() + 30.0
-    while len(got) < len(TYPES) and time.monotonic() < deadline:
-        rclpy.spin_once(node, timeout_sec=0.1)
-    del subs
-    node.destroy_node()
-    rclpy.try_shutdown()
-    return 0 if len(got) == len(TYPES) else 1
+    while len(got) < len(TYPES) and time.monotonic() < deadline and not stop.is_set():
+        executor.spin_once(timeout_sec=0.1)
+    if len(got) < len(TYPES):
+        print(f"msg_peer sub: error: no message of {', '.join(t for t in TYPES if t not in got)}",
+              file=sys.stderr, flush=True)
+    return teardown("msg_peer sub", 0 if len(got) == len(TYPES) else 1, node=node, executor=executor)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from graph_util import batch_of, exe, run_sil, short_config
+from graph_util import batch_of, communicate, exe, run_sil, short_config
 from heli_ft_control import topics
 from heli_ft_control.bag.read import read_run
 from heli_ft_control.bag.write import BagWriter
@@ -146,15 +146,20 @@ def test_evaluate_explains_a_foreign_or_truncated_bag(tmp_path):
 def test_replay_delivers_selected_topics_in_order_with_clock(sil_bag, graph_env):
     bag, _, _ = sil_bag
     listener = subprocess.Popen([sys.executable, str(Path(__file__).with_name("replay_listener.py")), "401",
-                                 "/heli/state", "/replayed/cmd"], env=graph_env, stdout=subprocess.PIPE, text=True)
+                                 "/heli/state", "/replayed/cmd"], env=graph_env, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
     try:
-        res = subprocess.run([exe("replay"), str(bag), "--topics", "/heli/state", "/heli/actuator_cmd",
-                              "--remap", "/heli/actuator_cmd:=/replayed/cmd", "--rate", "10", "--wait-for-subscribers"],
-                             env=graph_env, capture_output=True, text=True, timeout=120)
-        out, _ = listener.communicate(timeout=90)
+        replay = subprocess.Popen([exe("replay"), str(bag), "--topics", "/heli/state", "/heli/actuator_cmd",
+                                   "--remap", "/heli/actuator_cmd:=/replayed/cmd", "--rate", "10",
+                                   "--wait-for-subscribers"], env=graph_env, stdout=subprocess.PIPE,
+                                  stderr=subprocess.PIPE, text=True)
+        r_out, r_err = communicate(replay, "replay", 120)
+        res = subprocess.CompletedProcess(replay.args, replay.returncode, r_out, r_err)
+        out, err = communicate(listener, "replay_listener", 60)
     finally:
         if listener.poll() is None:
             listener.kill()
+    assert listener.returncode == 0, err
     assert res.returncode == 0, res.stderr
     got = json.loads(out)
     expected = [k * 5_000_000 for k in range(401)]

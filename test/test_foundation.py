@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 
+from graph_util import wait_exit
 from msg_peer import TYPES, filled, to_plain
 
 PEER = str(Path(__file__).with_name("msg_peer.py"))
@@ -22,7 +23,7 @@ def test_every_type_round_trips_between_processes(graph_env):
                              text=True, timeout=60)
     finally:
         pub.terminate()
-        pub.wait(timeout=20)
+        wait_exit(pub, "msg_peer pub", 20)
     assert sub.returncode == 0, sub.stderr
     received = {}
     for line in sub.stdout.splitlines():

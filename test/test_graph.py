@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from graph_util import batch_of, exe, node_pids, run_sil, short_config, start_sil
+from graph_util import Lines, batch_of, communicate, exe, node_pids, run_sil, short_config, start_sil
 from heli_ft_control import topics
 from heli_ft_control.bag.read import read_run
 from heli_ft_control.sim.closed_loop import run
@@ -162,12 +162,13 @@ def test_nan_and_inf_messages_are_rejected_and_counted(tmp_path, graph_env):
     cfg = short_config(tmp_path, duration=3.0)
     inj = subprocess.Popen([sys.executable, str(Path(__file__).with_name("injector.py")), "60"], env=graph_env,
                            stdout=subprocess.PIPE, text=True)
+    lines = Lines(inj, "injector")
     try:
-        time.sleep(2.0)
+        lines.wait_for("injector: publishing", timeout=60)          # its publishers are up, not a guess
         res = run_sil(["--controller", "ft_do", "--config", str(cfg), "--out", str(tmp_path / "bags")], graph_env)
     finally:
         inj.terminate()
-        inj.wait(timeout=20)
+        lines.wait_exit(timeout=20)
     assert res.returncode == 0, res.stdout + res.stderr
     bag = read_run(batch_of(tmp_path / "bags") / "ft_do")
     assert bag.status == "finished"
@@ -198,7 +199,7 @@ def test_killed_node_stops_the_graph_and_leaves_a_readable_bag(tmp_path, graph_e
         pids = node_pids("controller", graph_env["ROS_DOMAIN_ID"])
         assert pids
         os.kill(pids[0], signal.SIGKILL)
-        out, _ = proc.communicate(timeout=120)
+        out, _ = communicate(proc, "sil", 120)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -229,7 +230,7 @@ def test_ctrl_c_ends_cleanly_with_readable_bags(tmp_path, graph_env):
     proc = start_sil(["--controller", "ft", "--config", str(cfg), "--out", str(tmp_path / "bags")], graph_env)
     _wait_until_recording(tmp_path / "bags", "ft")
     proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=120)
+    out, _ = communicate(proc, "sil", 120)
     assert proc.returncode == 130, out
     bag = read_run(batch_of(tmp_path / "bags") / "ft")
     assert len(bag.step) > 10 and list(bag.step) == list(range(len(bag.step)))

@@ -26,6 +26,7 @@ from heli_ft_control import topics
 from heli_ft_control.bag.write import BagWriter
 from heli_ft_control.stamps import header_stamp_ns, period_ns, step_of_cdr
 from heli_ft_control.errors import BagError
+from heli_ft_control.ros.shutdown import teardown
 
 
 def _msg_class(ros_type: str):
@@ -88,6 +89,7 @@ def play(args) -> int:
     rclpy.init()
     node = rclpy.create_node("replay")
     pubs = {}
+    code = 1
     try:
         for topic, (ros_type, _) in info.items():
             if publish_clock and topic == topics.CLOCK:
@@ -134,12 +136,13 @@ def play(args) -> int:
             p.wait_for_all_acked(Duration(seconds=5.0))
         print(f"replay: {sent} messages from {path} on {len(pubs)} topic(s)"
               + (" with /clock" if clock_pub else ""), flush=True)
-        return 0
+        code = 0
+        return code
     except KeyboardInterrupt:
-        return 130
+        code = 130
+        return code
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        teardown("replay", code, node=node)
 
 
 def observer_eval(args) -> int:
@@ -208,6 +211,7 @@ def observer_eval(args) -> int:
     state_pub = node.create_publisher(_msg_class(info[topics.STATE][0]), topics.STATE, LOCKSTEP_QOS)
     cmd_pub = node.create_publisher(_msg_class(info[topics.COMMAND][0]), topics.COMMAND, LOCKSTEP_QOS)
     writer = None
+    code = 1
     try:
         deadline = time.monotonic() + 30.0
         while "observer" not in ready or state_pub.get_subscription_count() < 1 or cmd_pub.get_subscription_count() < 1:
@@ -249,15 +253,18 @@ def observer_eval(args) -> int:
         print(f"replay: observer re-evaluated on {len(states)} recorded steps in {wall:.2f} s; "
               f"{same} of {len(new_est)} estimates identical to the recorded ones", flush=True)
         print(f"replay: new bag {folder}; compare with: evaluate {src} {folder}", flush=True)
-        return 0
+        code = 0
+        return code
+    except KeyboardInterrupt:
+        code = 130
+        return code
     finally:
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        # the observer process first (a forced exit of ours must not leave it running), then our own node
         for e in nodes.stop(timeout=10.0):
             print(f"replay: {e}", file=sys.stderr)
-        lease.release()
         tmp.cleanup()
+        teardown("replay", code, node=node, executor=ex, context=ctx)
+        lease.release()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -21,6 +21,7 @@ from heli_ft_control import topics
 from heli_ft_control.config import ROS_BUILTIN, check_value, common_check, node_params
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.ros.qos import LATCHED_QOS
+from heli_ft_control.ros.shutdown import teardown
 from heli_ft_control.stamps import NS_PER_S, period_ns, split_ns, step_ns, step_of_ns
 
 # Inputs with any value beyond this magnitude are rejected as out of range (no physical
@@ -176,17 +177,26 @@ def _request_stop(signum, frame) -> None:  # noqa: ARG001 - signal handler signa
 
 def run_node(factory: Callable[[], HeliNode], name: str, args: list[str] | None = None,
              body: Callable[[HeliNode, Any], None] | None = None) -> int:
-    """Standard main: init, build (ConfigError -> exit 2 before anything starts), spin, shut down."""
+    """Standard main: init, build (ConfigError -> exit 2 before anything starts), spin, shut down.
+
+    The exit is bounded (docs/GRAPH.md, "Exit and shutdown"): once the work is done the
+    node's files are closed first (``on_exit``: the recorder's bag), then the executor, the
+    node and the context are torn down under ros/shutdown.py's guards, so a middleware that
+    does not let go cannot keep the process alive.
+    """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _request_stop)
     signal.signal(signal.SIGTERM, _request_stop)
     node = None
+    executor = None
+    code = 1                    # an unexpected exception: its traceback, then exit 1
     try:
         try:
             node = factory()
         except ConfigError as exc:
             print(f"{name}: error: {exc}; not started", file=sys.stderr, flush=True)
-            return 2
+            code = 2
+            return code
         executor = make_executor()
         executor.add_node(node)
         if body is None:
@@ -194,13 +204,15 @@ def run_node(factory: Callable[[], HeliNode], name: str, args: list[str] | None 
                 spin_once(executor, POLL)
         else:
             body(node, executor)
-        return node.exit_code
+        code = node.exit_code
+        return code
     except (KeyboardInterrupt, ExternalShutdownException):
-        return node.exit_code if node is not None else 0
+        code = node.exit_code if node is not None else 0
+        return code
     finally:
-        if node is not None:
+        try:
             on_exit = getattr(node, "on_exit", None)
             if on_exit is not None:
                 on_exit()
-            node.destroy_node()
-        rclpy.try_shutdown()
+        finally:
+            teardown(name, code, node=node, executor=executor)

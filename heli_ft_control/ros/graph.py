@@ -18,6 +18,7 @@ NODES = ("reference", "observer", "controller", "recorder", "plant")
 # plant exit codes (docs/GRAPH.md, "Exit codes")
 EXIT_CODES = {0: "finished", 3: "diverged", 4: "failed"}
 STOP_TIMEOUT = 15.0     # wall seconds a node gets to exit after SIGINT before it is killed
+RESIGNAL = 5.0          # SIGINT again every RESIGNAL s: one that lands during a node's imports can be lost
 CLOSE_TIMEOUT = 30.0    # wall seconds the recorder gets to close the bag after the run ends
 
 
@@ -76,6 +77,7 @@ class NodeProcesses:
         self.env = env
         self.procs: dict[str, subprocess.Popen] = {}
         self._files: dict[str, IO[str]] = {}
+        self.exit_seconds: dict[str, float] = {}
 
     def start(self, name: str, params: Path, command: list[str] | None = None) -> subprocess.Popen:
         """Start node ``name`` (its executable unless ``command`` is given) with ``params``."""
@@ -93,18 +95,31 @@ class NodeProcesses:
         return [(n, p.returncode) for n, p in self.procs.items() if n not in exclude and p.poll() is not None]
 
     def stop(self, timeout: float = STOP_TIMEOUT) -> list[str]:
-        """SIGINT to every live process, wait, kill what is left; the messages of those killed."""
+        """SIGINT to every live process, wait, kill what is left; the messages of those killed.
+
+        SIGINT is repeated every RESIGNAL s to a process still alive (docs/GRAPH.md, "Exit and
+        shutdown": a SIGINT during a node's imports can be swallowed by Python). How long each
+        process took to exit is left in ``exit_seconds``.
+        """
         errors = []
-        for p in self.procs.values():
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for name, p in self.procs.items():
-            try:
-                p.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-                errors.append(f"node '{name}' did not stop on SIGINT within {timeout:g} s and was killed")
+        t0 = last = time.monotonic()
+        live = {n: p for n, p in self.procs.items() if p.poll() is None}
+        for p in live.values():
+            p.send_signal(signal.SIGINT)
+        while live and time.monotonic() - t0 < timeout:
+            time.sleep(0.02)
+            for n, p in list(live.items()):
+                if p.poll() is not None:
+                    self.exit_seconds[n] = time.monotonic() - t0
+                    del live[n]
+            if live and time.monotonic() - last >= RESIGNAL:
+                last = time.monotonic()
+                for p in live.values():
+                    p.send_signal(signal.SIGINT)
+        for name, p in live.items():
+            p.kill()
+            p.wait()
+            errors.append(f"node '{name}' did not stop on SIGINT within {timeout:g} s and was killed")
         for f in self._files.values():
             f.close()
         return errors
@@ -139,9 +154,14 @@ class StatusWatcher:
         self.executor.spin_once(timeout_sec=timeout)
 
     def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.context)
+        """Tear the watcher's DDS participant down, bounded in time (ros/shutdown.py close_bounded)."""
+        from heli_ft_control.ros.shutdown import close_bounded
+
+        def down() -> None:
+            self.executor.shutdown(timeout_sec=1.0)
+            self.node.destroy_node()
+            self.rclpy.try_shutdown(context=self.context)
+        close_bounded("sil: status watcher", down)
 
 
 def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[str, str], domain: int,

@@ -40,7 +40,7 @@ import time
 from typing import Any, Callable
 
 EXIT_GRACE = 5.0        # wall seconds the middleware teardown gets before the process is ended anyway
-FINALIZE_GRACE = 5.0    # wall seconds interpreter finalization (after main returns) gets
+FINALIZE_GRACE = 10.0   # wall seconds interpreter finalization (after main returns) gets
 FORCED = "forced exit"  # the marker of a last-resort exit in logs (tools/soak_shutdown.py counts it)
 
 
@@ -160,18 +160,22 @@ def teardown(name: str, code: int, *, node: Any = None, executor: Any = None, co
     """
     import rclpy
     flush()
+    steps: list[tuple[str, Callable[[], Any]]] = []
+    if extra is not None:
+        steps.append(("cleanup", extra))
+    if executor is not None:
+        steps.append(("executor.shutdown()", lambda: executor.shutdown(timeout_sec=1.0)))
+    if node is not None:
+        steps.append(("destroy_node()", node.destroy_node))
+    steps.append(("rclpy.try_shutdown()", lambda: rclpy.try_shutdown(context=context)))
+    trace = os.environ.get("HELI_EXIT_TRACE") == "1"
     with ExitGuard(name, code, grace) as guard:
-        if extra is not None:
-            guard.step = "cleanup"
-            _quiet(extra)
-        if executor is not None:
-            guard.step = "executor.shutdown()"
-            _quiet(lambda: executor.shutdown(timeout_sec=1.0))
-        if node is not None:
-            guard.step = "destroy_node()"
-            _quiet(node.destroy_node)
-        guard.step = "rclpy.try_shutdown()"
-        _quiet(lambda: rclpy.try_shutdown(context=context))
+        for step, fn in steps:
+            guard.step = step
+            t0 = time.monotonic()
+            _quiet(fn)
+            if trace:
+                sys.stderr.write(f"{name}: exit: {step} took {time.monotonic() - t0:.3f} s\n")
         flush()
     return code
 

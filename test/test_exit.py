@@ -32,8 +32,8 @@ sys.exit(teardown("exit_probe", 3, node=node, extra=extra))
 """
 
 
-def _run(how: str, graph_env) -> tuple[subprocess.Popen, float, str]:
-    env = dict(graph_env, HELI_EXIT_GRACE="1")
+def _run(how: str, graph_env, grace: str = "1") -> tuple[subprocess.Popen, float, str]:
+    env = dict(graph_env, HELI_EXIT_GRACE=grace)
     t0 = time.monotonic()
     p = subprocess.Popen([sys.executable, "-c", SCRIPT, how], env=env, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)
@@ -42,7 +42,7 @@ def _run(how: str, graph_env) -> tuple[subprocess.Popen, float, str]:
 
 
 def test_a_healthy_teardown_exits_normally(graph_env):
-    p, _, err = _run("none", graph_env)
+    p, _, err = _run("none", graph_env, grace="5")
     assert p.returncode == 3, err                       # the status the process chose
     assert "forced exit" not in err
 

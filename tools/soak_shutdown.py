@@ -18,6 +18,8 @@ mix, 200 cycles, takes about 15-20 minutes on a loaded 2-core machine):
 - ``sil``: a 0.5 s ``sil --controller ft_do`` run; exit time = sil's last output line to its end
   (the nodes' own exits inside it are counted through the "forced exit" lines of their logs).
 
+"early" counts processes that were SIGINTed before they had started DDS (still importing);
+they must end like the others, but any exit status is fine for them.
 A process that has not ended ``--hang-after`` seconds after its exit point counts as a hang:
 its stacks are dumped with ``py-spy dump --native`` into ``--dumps`` (an excerpt is printed),
 and it is killed. ``--busy N`` keeps N CPU-burning processes running during the soak (the
@@ -44,8 +46,17 @@ LISTENER = REPO / "test" / "replay_listener.py"
 NODES = ("plant", "reference", "observer", "controller", "recorder")
 FORCED = "forced exit"          # the line ros/shutdown.py logs when the last resort fired
 RESIGNAL = 5.0                  # as NodeProcesses.stop: SIGINT again after this many seconds
-# 0: a normal stop; -2 (SIGINT): interrupted during its imports, before it had started anything
-OK_CODES = (0, -signal.SIGINT)
+# 0: a normal stop. A process SIGINTed before it had started DDS (still importing) may also
+# end with -2 (KeyboardInterrupt) or 1 (an import interrupted): fine, nothing had started.
+OK_CODES = (0,)
+
+
+def dds_up(pid: int) -> bool:
+    """True once the process runs a DDS participant (its threads exist; before rclpy it has 1-2)."""
+    try:
+        return len(os.listdir(f"/proc/{pid}/task")) >= 10
+    except OSError:
+        return False
 
 CONFIG = """/**:
   ros__parameters:
@@ -64,6 +75,7 @@ class Stats:
     hangs: int = 0
     failures: int = 0
     forced: int = 0
+    early: int = 0          # processes stopped before they had started DDS (any exit status is fine)
     exits: list[float] = field(default_factory=list)
     slowest_what: str = ""
 
@@ -159,6 +171,7 @@ class Soak:
             nodes = NodeProcesses(logs, self.env(lease))
             p = nodes.start(name, params)
             time.sleep(self.rng.uniform(0.2, 2.0))    # SIGINT during imports, start-up or idle spinning
+            up = dds_up(p.pid)
             t0 = time.monotonic()
             # as NodeProcesses.stop stops it (SIGINT, repeated), but a hang is dumped before the kill
             p.send_signal(signal.SIGINT)
@@ -177,7 +190,9 @@ class Soak:
                 f.close()
         if dt is not None:
             self.stats["node"].add(dt, f"{name} after SIGINT")
-            if p.returncode not in OK_CODES:
+            if not up:
+                self.stats["node"].early += 1
+            elif p.returncode not in OK_CODES:
                 self.stats["node"].failures += 1
                 print(f"soak: node {name} ended with {p.returncode}; log {nodes.log(name)}", flush=True)
         self.count_forced("node", nodes.log(name), code=p.returncode)
@@ -205,6 +220,7 @@ class Soak:
                 time.sleep(0.05)
             if target == 0:
                 time.sleep(self.rng.uniform(0.0, 1.0))
+            up = {n: dds_up(p.pid) for n, p in nodes.procs.items()}
             t0 = time.monotonic()
             for p in nodes.procs.values():
                 if p.poll() is None:
@@ -215,7 +231,9 @@ class Soak:
                 if dt is None:
                     continue
                 worst = max(worst, dt)
-                if p.returncode not in OK_CODES:
+                if not up[n]:
+                    self.stats["graph"].early += 1
+                elif p.returncode not in OK_CODES:
                     self.stats["graph"].failures += 1
                     print(f"soak: graph node {n} ended with {p.returncode}; log {nodes.log(n)}", flush=True)
             for f in nodes._files.values():
@@ -341,13 +359,13 @@ class Soak:
         failures = sum(s.failures for s in self.stats.values())
         print(f"\nshutdown soak: {total} cycles in {wall:.0f} s wall, busy processes {self.args.busy}, "
               f"hang limit {self.args.hang_after:g} s")
-        print(f"{'kind':<8} {'cycles':>6} {'exits':>6} {'hangs':>6} {'forced':>6} {'failed':>6} "
+        print(f"{'kind':<8} {'cycles':>6} {'exits':>6} {'early':>6} {'hangs':>6} {'forced':>6} {'failed':>6} "
               f"{'median s':>9} {'p95 s':>7} {'slowest s':>10}  slowest exit")
         for k, s in self.stats.items():
             ex = sorted(s.exits)
             med = ex[len(ex) // 2] if ex else float("nan")
             p95 = ex[min(len(ex) - 1, int(0.95 * len(ex)))] if ex else float("nan")
-            print(f"{k:<8} {s.runs:>6} {len(ex):>6} {s.hangs:>6} {s.forced:>6} {s.failures:>6} {med:>9.2f} "
+            print(f"{k:<8} {s.runs:>6} {len(ex):>6} {s.early:>6} {s.hangs:>6} {s.forced:>6} {s.failures:>6} {med:>9.2f} "
                   f"{p95:>7.2f} {max(ex) if ex else float('nan'):>10.2f}  {s.slowest_what}")
         all_ex = [e for s in self.stats.values() for e in s.exits]
         print(f"hangs = {hangs}; failed cycles = {failures}; slowest exit {max(all_ex) if all_ex else 0:.2f} s"

@@ -73,6 +73,14 @@ class ExitGuard:
 
     def __enter__(self) -> "ExitGuard":
         self._t0 = time.monotonic()
+        # the process is exiting: a further SIGINT/SIGTERM (a repeated stop request) must not
+        # kill it half-way (SIG_IGN also survives into finalization, unlike a Python handler)
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                try:
+                    signal.signal(sig, signal.SIG_IGN)
+                except (ValueError, OSError):
+                    pass
         self._thread = threading.Thread(target=self._watch, name="exit-guard", daemon=True)
         self._thread.start()
         try:
@@ -121,12 +129,27 @@ _finalization_bounded = False
 
 
 def bound_finalization(seconds: float | None = None) -> None:
-    """At interpreter exit (atexit), arm SIGALRM so finalization cannot hang the process."""
+    """At interpreter exit (atexit), arm SIGALRM so finalization cannot hang the process.
+
+    A faulthandler dump one second before the alarm shows where a Python-level finalization
+    hangs (none appears if the hang is in the C++ static destructors after finalization).
+    """
     global _finalization_bounded
     if _finalization_bounded:
         return
     _finalization_bounded = True
-    atexit.register(lambda: (flush(), _arm_alarm(_grace(FINALIZE_GRACE) if seconds is None else seconds)))
+
+    def at_exit() -> None:
+        limit = seconds if seconds is not None else float(os.environ.get("HELI_FINALIZE_GRACE", FINALIZE_GRACE))
+        if os.environ.get("HELI_EXIT_TRACE") == "1":
+            sys.stderr.write(f"exit: finalization starts (bounded to {limit:g} s)\n")
+        flush()
+        try:
+            faulthandler.dump_traceback_later(max(0.5, limit - 1.0), exit=False, file=sys.stderr)
+        except Exception:  # noqa: BLE001
+            pass
+        _arm_alarm(limit)
+    atexit.register(at_exit)
 
 
 def close_bounded(name: str, fn: Callable[[], None], timeout: float | None = None) -> bool:

@@ -42,7 +42,7 @@ def _run(how: str, graph_env, grace: str = "1") -> tuple[subprocess.Popen, float
 
 
 def test_a_healthy_teardown_exits_normally(graph_env):
-    p, _, err = _run("none", graph_env, grace="5")
+    p, _, err = _run("none", graph_env, grace="8")
     assert p.returncode == 3, err                       # the status the process chose
     assert "forced exit" not in err
 

@@ -21,7 +21,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 import heli_msgs.msg as hm
-from heli_ft_control.ros.shutdown import teardown
+from heli_ft_control.ros.shutdown import finish, teardown
 
 TYPES = ["HeliState", "TrajectoryReference", "ActuatorCommand", "DisturbanceEstimate",
          "ControllerDiagnostics", "RunStatus"]
@@ -104,4 +104,4 @@ def main(role: str) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1]))
+    sys.exit(finish(main(sys.argv[1])))

@@ -15,7 +15,7 @@ from graph_util import wait_exit
 SCRIPT = """
 import atexit, ctypes, sys, time
 import rclpy
-from heli_ft_control.ros.shutdown import teardown
+from heli_ft_control.ros.shutdown import finish, teardown
 how = sys.argv[1]
 rclpy.init()
 node = rclpy.create_node("exit_probe")
@@ -26,9 +26,10 @@ elif how == "gil-held":            # blocked in C code that holds the GIL
     extra = lambda: ctypes.PyDLL(None).sleep(60)
 else:
     extra = None
-if how == "finalization":          # blocked after main returned (atexit, destructors)
+if how in ("finalization", "finish"):          # something that would block after main returned
     atexit.register(lambda: ctypes.CDLL(None).sleep(60))
-sys.exit(teardown("exit_probe", 3, node=node, extra=extra))
+code = teardown("exit_probe", 3, node=node, extra=extra)
+sys.exit(finish(code) if how == "finish" else code)
 """
 
 
@@ -65,6 +66,13 @@ def test_a_teardown_blocked_holding_the_gil_is_dumped_and_ended_by_the_alarm(gra
 def test_a_hang_after_main_returned_is_ended_by_the_alarm(graph_env):
     p, wall, err = _run("finalization", graph_env)
     assert p.returncode == -signal.SIGALRM, err
+    assert wall < 40
+
+
+def test_finish_ends_the_process_with_its_status_without_finalization(graph_env):
+    p, wall, err = _run("finish", graph_env, grace="8")
+    assert p.returncode == 3, err                       # the 60 s atexit block never ran
+    assert "forced exit" not in err
     assert wall < 40
 
 

@@ -26,7 +26,7 @@ from heli_ft_control import topics
 from heli_ft_control.bag.write import BagWriter
 from heli_ft_control.stamps import header_stamp_ns, period_ns, step_of_cdr
 from heli_ft_control.errors import BagError
-from heli_ft_control.ros.shutdown import teardown
+from heli_ft_control.ros.shutdown import finish, teardown
 
 
 def _msg_class(ros_type: str):
@@ -291,10 +291,11 @@ def main(argv: list[str] | None = None) -> int:
     import os
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     try:
-        return observer_eval(args) if args.observer_eval else play(args)
+        code = observer_eval(args) if args.observer_eval else play(args)
     except BagError as exc:
         print(f"replay: error: {exc}", file=sys.stderr)
-        return 2
+        code = 2
+    return finish(code)     # after a DDS teardown: exit now, skipping finalization (ros/shutdown.py)
 
 
 if __name__ == "__main__":

@@ -104,6 +104,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from heli_ft_control.ros.shutdown import finish
+    return finish(_main(argv))      # after DDS was used: exit now, skipping finalization (ros/shutdown.py)
+
+
+def _main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     cfg_path = Path(args.config).resolve() if args.config else default_config_path()
     try:

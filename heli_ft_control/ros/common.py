@@ -21,7 +21,7 @@ from heli_ft_control import topics
 from heli_ft_control.config import ROS_BUILTIN, check_value, common_check, node_params
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.ros.qos import LATCHED_QOS
-from heli_ft_control.ros.shutdown import teardown
+from heli_ft_control.ros.shutdown import finish, teardown
 from heli_ft_control.stamps import NS_PER_S, period_ns, split_ns, step_ns, step_of_ns
 
 # Inputs with any value beyond this magnitude are rejected as out of range (no physical
@@ -178,6 +178,16 @@ def _request_stop(signum, frame) -> None:  # noqa: ARG001 - signal handler signa
 def run_node(factory: Callable[[], HeliNode], name: str, args: list[str] | None = None,
              body: Callable[[HeliNode, Any], None] | None = None) -> int:
     """Standard main: init, build (ConfigError -> exit 2 before anything starts), spin, shut down.
+
+    A normal exit ends the process here (ros/shutdown.py finish: no interpreter
+    finalization); an unexpected exception propagates to its traceback as usual.
+    """
+    return finish(_run_node(factory, name, args, body))
+
+
+def _run_node(factory: Callable[[], HeliNode], name: str, args: list[str] | None = None,
+              body: Callable[[HeliNode, Any], None] | None = None) -> int:
+    """run_node without the final exit.
 
     The exit is bounded (docs/GRAPH.md, "Exit and shutdown"): once the work is done the
     node's files are closed first (``on_exit``: the recorder's bag), then the executor, the

@@ -126,6 +126,22 @@ def _arm_alarm(seconds: float) -> None:
 
 
 _finalization_bounded = False
+_dds_torn_down = False
+
+
+def finish(code: int) -> int:
+    """End a process whose DDS has been torn down (teardown/close_bounded) right here: flush, os._exit(code).
+
+    Interpreter finalization and the C++ static destructors after it are where a process
+    that had done everything still stalled (docs/GRAPH.md, "Exit and shutdown"); there is
+    nothing left for them to do once files are closed and output flushed, so they are
+    skipped and the exit status is the process's own. A process that never started DDS
+    (an argument error, or an import of the module) just gets ``code`` back.
+    """
+    if not _dds_torn_down:
+        return code
+    flush()
+    os._exit(code)
 
 
 def bound_finalization(seconds: float | None = None) -> None:
@@ -158,6 +174,8 @@ def close_bounded(name: str, fn: Callable[[], None], timeout: float | None = Non
     For a process that goes on after the teardown: it is not ended, the stuck teardown is
     left behind (a daemon thread) and the process's own exit is bounded (bound_finalization).
     """
+    global _dds_torn_down
+    _dds_torn_down = True
     timeout = _grace(EXIT_GRACE) if timeout is None else timeout
     t = threading.Thread(target=lambda: _quiet(fn), name=f"{name}-teardown", daemon=True)
     t.start()
@@ -182,6 +200,8 @@ def teardown(name: str, code: int, *, node: Any = None, executor: Any = None, co
     context are ignored: the process is exiting either way.
     """
     import rclpy
+    global _dds_torn_down
+    _dds_torn_down = True
     flush()
     steps: list[tuple[str, Callable[[], Any]]] = []
     if extra is not None:

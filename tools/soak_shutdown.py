@@ -6,7 +6,8 @@ Run inside the workspace (``source workspace.bash``):
                                   [--hang-after 20] [--dumps DIR] [--seed 0]
 
 Cycle kinds (taken round-robin from ``--kinds`` until ``--cycles`` have run; the default
-mix, 200 cycles, takes about 15-20 minutes on a loaded 2-core machine):
+mix, 200 cycles, took 22 minutes on a 2-core machine at a load average of about 20;
+``--cycles 120`` keeps it near 13):
 
 - ``node``: one node executable (plant, reference, observer, controller, recorder in turn)
   alone on its own domain, SIGINT after a random 0.2-1.5 s (during start-up, discovery or

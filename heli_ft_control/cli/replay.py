@@ -27,6 +27,7 @@ from heli_ft_control import topics
 from heli_ft_control.bag.write import BagWriter
 from heli_ft_control.stamps import header_stamp_ns, period_ns, step_of_cdr
 from heli_ft_control.errors import BagError
+from heli_ft_control.ros.shutdown import finish, teardown
 
 
 def _msg_class(ros_type: str):
@@ -110,6 +111,7 @@ def play(args) -> int:
     rclpy.init()
     node = rclpy.create_node("replay")
     pubs = {}
+    code = 1
     try:
         for topic, (ros_type, _) in info.items():
             if publish_clock and topic == topics.CLOCK:
@@ -158,14 +160,15 @@ def play(args) -> int:
             p.wait_for_all_acked(Duration(seconds=5.0))
         print(f"replay: {sent} messages from {path} on {len(pubs)} topic(s)"
               + (" with /clock" if clock_pub else ""), flush=True)
-        return 0
+        code = 0
+        return code
     except KeyboardInterrupt:
-        return 130
+        code = 130
+        return code
     finally:
         if stream is not None:
             stream.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        teardown("replay", code, node=node)
 
 
 # --- live view (replay --foxglove) ---
@@ -256,6 +259,7 @@ def observer_eval(args) -> int:
     state_pub = node.create_publisher(_msg_class(info[topics.STATE][0]), topics.STATE, LOCKSTEP_QOS)
     cmd_pub = node.create_publisher(_msg_class(info[topics.COMMAND][0]), topics.COMMAND, LOCKSTEP_QOS)
     writer = None
+    code = 1
     try:
         deadline = time.monotonic() + 30.0
         while "observer" not in ready or state_pub.get_subscription_count() < 1 or cmd_pub.get_subscription_count() < 1:
@@ -297,15 +301,18 @@ def observer_eval(args) -> int:
         print(f"replay: observer re-evaluated on {len(states)} recorded steps in {wall:.2f} s; "
               f"{same} of {len(new_est)} estimates identical to the recorded ones", flush=True)
         print(f"replay: new bag {folder}; compare with: evaluate {src} {folder}", flush=True)
-        return 0
+        code = 0
+        return code
+    except KeyboardInterrupt:
+        code = 130
+        return code
     finally:
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+        # the observer process first (a forced exit of ours must not leave it running), then our own node
         for e in nodes.stop(timeout=10.0):
             print(f"replay: {e}", file=sys.stderr)
-        lease.release()
         tmp.cleanup()
+        teardown("replay", code, node=node, executor=ex, context=ctx)
+        lease.release()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -337,10 +344,11 @@ def main(argv: list[str] | None = None) -> int:
     import os
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     try:
-        return observer_eval(args) if args.observer_eval else play(args)
+        code = observer_eval(args) if args.observer_eval else play(args)
     except BagError as exc:
         print(f"replay: error: {exc}", file=sys.stderr)
-        return 2
+        code = 2
+    return finish(code)     # after a DDS teardown: exit now, skipping finalization (ros/shutdown.py)
 
 
 if __name__ == "__main__":

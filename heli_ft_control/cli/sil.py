@@ -268,6 +268,11 @@ def foxglove_extra(args) -> dict[str, list[str]]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from heli_ft_control.ros.shutdown import finish
+    return finish(_main(argv))      # after DDS was used: exit now, skipping finalization (ros/shutdown.py)
+
+
+def _main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     cfg_path = Path(args.config).resolve() if args.config else default_config_path()
     try:

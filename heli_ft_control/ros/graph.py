@@ -21,6 +21,7 @@ NODES = ("reference", "observer", "controller", "recorder", "plant")
 # plant exit codes (docs/GRAPH.md, "Exit codes")
 EXIT_CODES = {0: "finished", 3: "diverged", 4: "failed"}
 STOP_TIMEOUT = 15.0     # wall seconds a node gets to exit after SIGINT before it is killed
+RESIGNAL = 5.0          # SIGINT again every RESIGNAL s: one that lands during a node's imports can be lost
 CLOSE_TIMEOUT = 30.0    # wall seconds the recorder gets to close the bag after the run ends
 
 
@@ -167,6 +168,7 @@ class NodeProcesses:
         self.shm: dict[str, set[str]] = {}          # node -> segment groups it used
         self.shm_removed: list[str] = []
         self._shm_noted = 0.0
+        self.exit_seconds: dict[str, float] = {}
 
     def start(self, name: str, params: Path, command: list[str] | None = None) -> subprocess.Popen:
         """Start node ``name`` (its executable unless ``command`` is given) with ``params``."""
@@ -213,21 +215,32 @@ class NodeProcesses:
     def stop(self, timeout: float = STOP_TIMEOUT) -> list[str]:
         """SIGINT to every live process, wait, kill what is left; the messages of those killed.
 
-        Then the shared-memory segments that the graph's processes left behind (killed ones
-        cannot remove their own) are removed (``shm_removed``), so nothing of the run remains.
+        SIGINT is repeated every RESIGNAL s to a process still alive (docs/GRAPH.md, "Exit and
+        shutdown": a SIGINT during a node's imports can be swallowed by Python). How long each
+        process took to exit is left in ``exit_seconds``. Then the shared-memory segments that
+        the graph's processes left behind (killed ones cannot remove their own) are removed
+        (``shm_removed``), so nothing of the run remains.
         """
         errors = []
         self.note_shm(every=0.0)
-        for name, p in self.procs.items():
-            if p.poll() is None:
-                self._signal(name, p, signal.SIGINT)
-        for name, p in self.procs.items():
-            try:
-                p.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                self._signal(name, p, signal.SIGKILL)
-                p.wait()
-                errors.append(f"node '{name}' did not stop on SIGINT within {timeout:g} s and was killed")
+        t0 = last = time.monotonic()
+        live = {n: p for n, p in self.procs.items() if p.poll() is None}
+        for n, p in live.items():
+            self._signal(n, p, signal.SIGINT)
+        while live and time.monotonic() - t0 < timeout:
+            time.sleep(0.02)
+            for n, p in list(live.items()):
+                if p.poll() is not None:
+                    self.exit_seconds[n] = time.monotonic() - t0
+                    del live[n]
+            if live and time.monotonic() - last >= RESIGNAL:
+                last = time.monotonic()
+                for n, p in live.items():
+                    self._signal(n, p, signal.SIGINT)
+        for name, p in live.items():
+            self._signal(name, p, signal.SIGKILL)
+            p.wait()
+            errors.append(f"node '{name}' did not stop on SIGINT within {timeout:g} s and was killed")
         for name in self.groups:        # what a wrapper left behind in the user's process group
             try:
                 os.killpg(self.procs[name].pid, 0)
@@ -287,9 +300,14 @@ class StatusWatcher:
         self.executor.spin_once(timeout_sec=timeout)
 
     def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.context)
+        """Tear the watcher's DDS participant down, bounded in time (ros/shutdown.py close_bounded)."""
+        from heli_ft_control.ros.shutdown import close_bounded
+
+        def down() -> None:
+            self.executor.shutdown(timeout_sec=1.0)
+            self.node.destroy_node()
+            self.rclpy.try_shutdown(context=self.context)
+        close_bounded("sil: status watcher", down)
 
 
 # ---------------------------------------------------------------- external (user) nodes

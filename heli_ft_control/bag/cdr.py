@@ -24,9 +24,10 @@ _PRIM = {"float64": ("d", 8), "float32": ("f", 4), "int64": ("q", 8), "uint64": 
 MIN_TAIL_BYTES = 64     # smaller fixed tails measured < 2x over rosbags
 
 
-def plan_for(msgdef: str, min_tail_bytes: int = MIN_TAIL_BYTES):
-    """[(name, kind, fmt, size, count)] for the top-level type of a ros2msg schema, or None
-    (not flat, or a fixed tail after the Header smaller than ``min_tail_bytes``)."""
+def layout_plan(msgdef: str):
+    """[(name, kind, fmt, size, count)] of the top-level type of a ros2msg schema: Headers and
+    Times, strings, primitives and fixed-size primitive arrays; None for anything else. The
+    layout behind both this decoder and the node adapters' packers (ros/conversions.py)."""
     main = msgdef.split("\n" + "=" * 80 + "\n", 1)[0]
     plan = []
     for line in main.splitlines():
@@ -37,21 +38,32 @@ def plan_for(msgdef: str, min_tail_bytes: int = MIN_TAIL_BYTES):
         if len(parts) < 2 or "=" in line:
             continue                                   # constants take no space
         ftype, name = parts[0], parts[1]
-        if ftype in ("std_msgs/Header", "Header"):
-            if plan:
-                return None                            # only a leading Header is compiled
+        if ftype in ("std_msgs/Header", "Header", "builtin_interfaces/Time"):
             plan.append((name, "time", "i I", 4, 1))
-            plan.append((name + ".frame_id", "string", "", 4, 1))
+            if ftype != "builtin_interfaces/Time":
+                plan.append((name + ".frame_id", "string", "", 4, 1))
             continue
         m = re.fullmatch(r"([a-z0-9]+)(\[(\d+)\])?", ftype)
         if not m:
             return None
         base, _, count = m.groups()
-        if base not in _PRIM or not plan:
+        if base == "string" and count is None:
+            plan.append((name, "string", "", 4, 1))
+            continue
+        if base not in _PRIM:
             return None
         fmt, size = _PRIM[base]
         plan.append((name, "array" if count else "prim", fmt, size, int(count) if count else 1))
-    if len(plan) <= 2 or sum(size * count for _, _, _, size, count in plan[2:]) < min_tail_bytes:
+    return plan
+
+
+def plan_for(msgdef: str, min_tail_bytes: int = MIN_TAIL_BYTES):
+    """The :func:`layout_plan` of a type this decoder takes: a leading Header, then only
+    fixed-size fields adding up to at least ``min_tail_bytes``; else None (rosbags decodes it)."""
+    plan = layout_plan(msgdef)
+    if (plan is None or len(plan) <= 2 or plan[0][1] != "time" or plan[1][0] != plan[0][0] + ".frame_id"
+            or any(kind not in ("prim", "array") for _, kind, _, _, _ in plan[2:])
+            or sum(size * count for _, _, _, size, count in plan[2:]) < min_tail_bytes):
         return None
     return plan
 

@@ -20,6 +20,7 @@ from std_msgs.msg import String
 from heli_ft_control import topics
 from heli_ft_control.config import ROS_BUILTIN, check_value, common_check, node_params
 from heli_ft_control.errors import ConfigError
+from heli_ft_control.ros.conversions import STATE_CHECKED, check_values
 from heli_ft_control.ros.qos import LATCHED_QOS
 from heli_ft_control.ros.shutdown import finish, teardown
 from heli_ft_control.stamps import NS_PER_S, period_ns, split_ns, step_ns, step_of_ns
@@ -116,6 +117,22 @@ class HeliNode(Node):
         self.rejected += 1
         if self.rejected <= 10 or self.rejected % 100 == 0:
             self.get_logger().warning(f"rejected {what} (rejected so far: {self.rejected})")
+
+
+class StateInput:
+    """Mixin of the nodes that consume /heli/state raw: state_k kept by step (NaN/Inf or out of
+    range rejected and counted), then ``process()``. The node defines ``_read_state`` (a
+    CdrReader of HeliState), ``states``, ``next_k`` and ``process``."""
+
+    def on_state(self, raw: bytes) -> None:
+        _, vals = self._read_state.read(raw)
+        k = vals[0]
+        bad = check_values(vals[STATE_CHECKED], INPUT_RANGE)
+        if bad is not None:
+            self.reject(f"state of step {k}: {bad}")
+        elif k >= self.next_k and k not in self.states:
+            self.states[k] = vals
+            self.process()
 
 
 def raw_decoder(ros_type: str):

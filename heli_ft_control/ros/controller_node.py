@@ -22,15 +22,15 @@ from heli_ft_control.errors import ConfigError
 from heli_ft_control.control.controllers import MODE_CODES
 from heli_ft_control.control.plugins import load_controller
 from heli_ft_control.records import VehicleState
-from heli_ft_control.ros.common import INPUT_RANGE, HeliNode, run_node
+from heli_ft_control.ros.common import INPUT_RANGE, HeliNode, StateInput, run_node
 from heli_ft_control.ros.qos import LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
-from heli_ft_control.ros.conversions import (ESTIMATE_CHECKED, STATE_CHECKED, CdrEncoder, CdrReader, check_values,
+from heli_ft_control.ros.conversions import (ESTIMATE_CHECKED, CdrEncoder, CdrReader, check_values,
                                              command_cdr, diagnostics_cdr, estimate_from_values, reference_from_values,
                                              state_arrays_from_values)
 from heli_ft_control.stamps import step_of_ns
 
 
-class ControllerNode(HeliNode):
+class ControllerNode(StateInput, HeliNode):
     def __init__(self) -> None:
         super().__init__("controller")
         self.mode = self.values["mode"]
@@ -62,16 +62,6 @@ class ControllerNode(HeliNode):
         self.create_subscription(DisturbanceEstimate, topics.ESTIMATE, self.on_est, LOCKSTEP_SUB_QOS, raw=True)
         self.ready_when([self.cmd_pub], [topics.STATE, topics.REFERENCE]
                         + ([topics.ESTIMATE] if self.controller.uses_estimate else []))
-
-    def on_state(self, raw: bytes) -> None:
-        _, vals = self._read_state.read(raw)
-        k = vals[0]
-        bad = check_values(vals[STATE_CHECKED], INPUT_RANGE)
-        if bad is not None:
-            self.reject(f"state of step {k}: {bad}")
-        elif k >= self.next_k and k not in self.states:
-            self.states[k] = vals
-            self.process()
 
     def on_ref(self, raw: bytes) -> None:
         stamp, vals = self._read_ref.read(raw)

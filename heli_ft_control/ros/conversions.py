@@ -27,9 +27,9 @@ def _layout(ros_type: str, strings: dict[str, str]) -> tuple[str, list, list[int
 
     Alignment is relative to the payload (after the encapsulation), as in Fast CDR. String
     fields take the fixed value given in ``strings`` (their length fixes the layout)."""
-    from heli_ft_control.bag.cdr import plan_for
+    from heli_ft_control.bag.cdr import layout_plan
     from heli_ft_control.bag.msgdefs import full_msgdef
-    plan = plan_for(full_msgdef(ros_type))
+    plan = layout_plan(full_msgdef(ros_type))
     if plan is None:
         raise ValueError(f"{ros_type} is not a flat message")
     fmt, pos, padding = [], 0, []
@@ -85,9 +85,9 @@ class CdrReader:
     header frame_id length and either byte order are read."""
 
     def __init__(self, ros_type: str) -> None:
-        from heli_ft_control.bag.cdr import plan_for
+        from heli_ft_control.bag.cdr import layout_plan
         from heli_ft_control.bag.msgdefs import full_msgdef
-        plan = plan_for(full_msgdef(ros_type))
+        plan = layout_plan(full_msgdef(ros_type))
         if plan is None or len(plan) < 2 or plan[1][0] != "header.frame_id" or any(
                 k not in ("prim", "array") for _, k, _, _, _ in plan[2:]):
             raise ValueError(f"{ros_type}: not a header followed by fixed-size fields")

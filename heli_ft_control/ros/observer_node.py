@@ -15,14 +15,14 @@ from heli_msgs.msg import ActuatorCommand, DisturbanceEstimate, HeliState
 from heli_ft_control import topics
 from heli_ft_control.config import model_from, observer_config_from
 from heli_ft_control.control.observer import DisturbanceObserver
-from heli_ft_control.ros.common import INPUT_RANGE, HeliNode, run_node
+from heli_ft_control.ros.common import INPUT_RANGE, HeliNode, StateInput, run_node
 from heli_ft_control.ros.qos import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
-from heli_ft_control.ros.conversions import (STATE_CHECKED, CdrEncoder, CdrReader, check_values, estimate_cdr,
+from heli_ft_control.ros.conversions import (CdrEncoder, CdrReader, check_values, estimate_cdr,
                                              state_arrays_from_values)
 from heli_ft_control.stamps import step_of_ns
 
 
-class ObserverNode(HeliNode):
+class ObserverNode(StateInput, HeliNode):
     def __init__(self) -> None:
         super().__init__("observer")
         self.observer = DisturbanceObserver(model_from(self.values), observer_config_from(self.values))
@@ -39,16 +39,6 @@ class ObserverNode(HeliNode):
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_SUB_QOS, raw=True)
         self.ready_when([self.pub], [topics.STATE])
-
-    def on_state(self, raw: bytes) -> None:
-        _, vals = self._read_state.read(raw)
-        k = vals[0]
-        bad = check_values(vals[STATE_CHECKED], INPUT_RANGE)
-        if bad is not None:
-            self.reject(f"state of step {k}: {bad}")
-        elif k >= self.next_k and k not in self.states:
-            self.states[k] = vals
-            self.process()
 
     def on_cmd(self, raw: bytes) -> None:
         stamp, u = self._read_cmd.read(raw)

@@ -1,4 +1,4 @@
-"""ROS layer: the thin rclpy node adapters, QoS, stamps, domain leases and the graph
+"""ROS layer: the thin rclpy node adapters, QoS, domain leases, exit guards and the graph
 runner that ``sil``, ``replay`` and observer re-evaluation share.
 
 May import: rclpy and the message packages, the control, sim and bag layers and the base

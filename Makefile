@@ -24,7 +24,7 @@ WS := source $(ROOT)/workspace.bash &&
 BUILD_INPUTS := setup.py setup.cfg package.xml resource/heli_ft_control \
 	$(shell find heli_ft_control heli_sim config msg_defs examples launch foxglove -type f -not -name '*.pyc' -not -path '*/__pycache__/*' 2>/dev/null)
 
-.PHONY: help setup build run test bench lock clean docs
+.PHONY: help setup build run test bench lock clean docs reproduce
 
 help:
 	@echo "make run    run the paper comparison (FT+DO, FT, BS) through the ROS 2 graph"
@@ -69,6 +69,23 @@ lock:
 
 docs: $(BUILD_STAMP)
 	$(WS) python tools/gen_params_doc.py
+
+# Every table and figure of docs/REPRODUCTION.md: the studies (studies/repro_*.yaml, from
+# scratch into $(REPRO_OUT)) and the scripts of tools/ (figures into docs/img/).
+REPRO_OUT ?= studies/out
+REPRO_JOBS ?= 1
+REPRO_STUDIES := repro_gains repro_L_sweep repro_sens_lag repro_sens_wind repro_sens_unc repro_sens_lag_unc repro_tau_boundary
+reproduce: $(BUILD_STAMP)
+	$(WS) for s in $(REPRO_STUDIES); do rm -rf $(REPRO_OUT)/$$s; \
+		study studies/$$s.yaml --jobs $(REPRO_JOBS) --out $(REPRO_OUT)/$$s --progress never; done
+	$(WS) python tools/repro_figures.py --studies $(REPRO_OUT) | tee $(REPRO_OUT)/repro_tables.md
+	$(WS) python tools/repro_linearise.py
+	$(WS) python tools/repro_explanations.py finite_time
+	$(WS) python tools/repro_explanations.py zeros --gains $(REPRO_OUT)/repro_gains
+	$(WS) python tools/repro_explanations.py oracle --seeds 100:200
+	$(WS) python tools/oracle_feedforward.py 0
+	$(WS) python tools/reproduction_study.py --jobs $(REPRO_JOBS)
+	$(WS) simulate --controller all --seed 0
 
 clean:
 	rm -rf build install log

@@ -147,6 +147,20 @@ def part_gains(studies: Path, img: Path) -> None:
             fd = diverged_seeds(d, "ft_do")
             fds = ", ".join(map(str, fd[:12])) + (" …" if len(fd) > 12 else "") if fd else "–"
             print(f"| {name} | {ss} | {divergences(d)} | {fds} | {h}/{n} |")
+    from scipy.stats import binomtest
+    print("\nFT+DO divergence rate with its exact (Clopper-Pearson) 95 % CI; FT and BS: 0 in every row above\n")
+    for cell in (0, 1):
+        for ss in ("tuning", "heldout"):
+            d = df[(df.cell == cell) & (df.seed_set == ss) & (df.controller == "ft_do")]
+            k, n = int(d.diverged.sum()), len(d)
+            ci = binomtest(k, n).proportion_ci(0.95, method="exact")
+            print(f"- {CELLS[cell]}, {ss}: {k}/{n} = {100 * k / n:.1f} % [{100 * ci.low:.1f}, {100 * ci.high:.1f}] %")
+    print("\nSame seeds, FT+DO at L_force 1 / FT+DO at L_force 10 (the price of the lower gain, paired):\n")
+    for col, label in COMPARE[:5]:
+        for ss in ("tuning", "heldout"):
+            a = df[(df.cell == 0) & (df.seed_set == ss)]
+            b = df[(df.cell == 1) & (df.seed_set == ss)]
+            print(f"- {label}, {ss}: {fmt_pair(pair(a, 'ft_do', b, 'ft_do', col))}")
     for cell in (0, 1):
         print(f"\n## repro_gains cell {cell} ({CELLS[cell]}): paired per-seed ratios, median [95 % CI], Wilcoxon\n")
         print("| metric | seed set | FT+DO / FT | FT / BS | FT+DO / BS |")

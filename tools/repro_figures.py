@@ -128,8 +128,8 @@ def diverged_seeds(df: Frame, ctrl: str) -> list[int]:
 # ---------------------------------------------------------------------- gains: held-out + statistics/effort
 CELLS = {0: "today: L_force 1, L_moment (10, 10, 20)", 1: "paper L_force 10, L_moment (10, 10, 20)",
          2: "paper-equivalent: L_force 10, L_moment (1, 1, 20)"}
-COMPARE = [("norm_itae", "ITAE on ‖e‖"), ("norm_mean_abs", "mean ‖e‖"), ("x_mean_abs", "mean |e_x|"),
-           ("y_mean_abs", "mean |e_y|"), ("z_mean_abs", "mean |e_z|"), ("longitudinal_effort", "effort ∫u_lon²"),
+COMPARE = [("norm_itae", "ITAE on ‖e‖"), ("norm_mean_abs", "mean ‖e‖"), ("x_mean_abs", "mean \\|e_x\\|"),
+           ("y_mean_abs", "mean \\|e_y\\|"), ("z_mean_abs", "mean \\|e_z\\|"), ("longitudinal_effort", "effort ∫u_lon²"),
            ("lateral_effort", "effort ∫u_lat²"), ("collective_effort", "effort ∫u_col²"),
            ("longitudinal_tv_rate", "TV/s u_lon"), ("lateral_tv_rate", "TV/s u_lat"),
            ("lateral_hf_share", "HF share u_lat (>10 Hz)")]

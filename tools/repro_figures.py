@@ -108,6 +108,18 @@ def ordering(df: Frame, metric: str = "mean_abs") -> tuple[int, int]:
     return held, len(ok)
 
 
+def ordering_axes(df: Frame, metric: str = "mean_abs") -> str:
+    """Per axis: seeds (no law diverged) with FT+DO < FT and with FT < BS, e.g. "X 100/100, 100/100"."""
+    rows = {c: {int(s): i for i, s in enumerate(df[df.controller == c].seed)} for c in LABEL}
+    sub = {c: df[df.controller == c] for c in LABEL}
+    ok = [s for s in rows["ft_do"] if all(s in rows[c] and not sub[c].diverged[rows[c][s]] for c in LABEL)]
+    out = []
+    for ax in AXES:
+        v = {c: np.array([sub[c][f"{ax}_{metric}"][rows[c][s]] for s in ok]) for c in LABEL}
+        out.append(f"{ax.upper()} {int(np.sum(v['ft_do'] < v['ft']))}/{int(np.sum(v['ft'] < v['bs']))}")
+    return ", ".join(out) + f" of {len(ok)}"
+
+
 def fmt_pair(p: dict) -> str:
     if p["n"] == 0:
         return "n = 0"
@@ -259,7 +271,7 @@ def sweep_rows(df: Frame, key: str) -> list[dict]:
     out = []
     for v, d in df.groupby(key, sort=True):
         h, n = ordering(d)
-        out.append(dict(v=float(v), held=h, n=n, div={c: float(d[d.controller == c].diverged.mean()) for c in LABEL},
+        out.append(dict(v=float(v), held=h, n=n, axes=ordering_axes(d), div={c: float(d[d.controller == c].diverged.mean()) for c in LABEL},
                         ndiv={c: int(d[d.controller == c].diverged.sum()) for c in LABEL},
                         r1=pair(d, "ft_do", d, "ft", "norm_itae"), r2=pair(d, "ft", d, "bs", "norm_itae")))
     return out
@@ -274,15 +286,17 @@ def part_sens(studies: Path, img: Path) -> None:
         df = load(studies, name)
         rr = sweep_rows(df, key)
         print(f"\n## {name} (held-out seeds 100-199; ratios of ITAE on ‖e‖)\n")
-        print(f"| {key} | diverged FT+DO / FT / BS | ordering held / compared | FT+DO / FT | FT / BS |")
-        print("|---|---|---|---|---|")
+        print(f"| {key} | diverged FT+DO / FT / BS | ordering held / compared | per axis: FT+DO < FT / FT < BS | "
+              "FT+DO / FT | FT / BS |")
+        print("|---|---|---|---|---|---|")
         for r in rr:
             print(f"| {r['v']:g} | {r['ndiv']['ft_do']} / {r['ndiv']['ft']} / {r['ndiv']['bs']} | {r['held']}/{r['n']} | "
-                  f"{fmt_pair(r['r1'])} | {fmt_pair(r['r2'])} |")
+                  f"{r['axes']} | {fmt_pair(r['r1'])} | {fmt_pair(r['r2'])} |")
         x = [r["v"] for r in rr]
         axs[row, 0].plot(x, [r["held"] / r["n"] if r["n"] else np.nan for r in rr], "o-k")
         axs[row, 0].set_ylim(-0.05, 1.05)
         axs[row, 0].set_ylabel("ordering share\n(all axes, mean |e|)")
+        axs[row, 0].set_xlim(min(x) - 0.05 * (max(x) - min(x)), max(x) + 0.05 * (max(x) - min(x)))
         for c in LABEL:
             axs[row, 1].plot(x, [r["div"][c] for r in rr], "o-", label=LABEL[c])
         axs[row, 1].set_ylabel("divergence rate")
@@ -304,7 +318,7 @@ def part_sens(studies: Path, img: Path) -> None:
     print(f"\nwrote {img / 'repro_sensitivity.png'}")
     # the 2-D map: the study's own heatmaps
     src = studies / "repro_sens_lag_unc" / "figures"
-    if src.exists():
+    if (studies / "repro_sens_lag_unc" / "runs.parquet").exists():
         for f in ("heatmap_ordering_heldout.png", "heatmap_divergence_heldout.png", "heatmap_ratio_heldout.png"):
             if (src / f).exists():
                 shutil.copy(src / f, img / f"repro_lag_unc_{f.replace('_heldout', '')}")

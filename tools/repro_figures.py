@@ -367,7 +367,7 @@ def part_tau(studies: Path, img: Path) -> None:
     fig.tight_layout()
     fig.savefig(img / "repro_tau_boundary.png", dpi=120)
     plt.close(fig)
-    print(f"\nlinearised limits: " + json.dumps({k: round(v, 4) for k, v in lin.items()}))
+    print("\nlinearised limits: " + json.dumps({k: round(v, 4) for k, v in lin.items()}))
     print(f"wrote {img / 'repro_tau_boundary.png'}")
 
 

@@ -38,7 +38,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
-        ("share/" + PACKAGE + "/config", sorted(glob.glob("config/*.yaml"))),
+        ("share/" + PACKAGE + "/config", sorted(glob.glob("config/*.yaml") + glob.glob("config/*.xml"))),
         ("share/" + PACKAGE + "/launch", sorted(glob.glob("launch/*.launch.py"))),
         ("share/" + PACKAGE + "/foxglove", sorted(glob.glob("foxglove/*.json"))),
     ],

@@ -373,13 +373,13 @@ def load_run_config(path: str | Path | None = None) -> RunConfig:
     return run_config_from_sections(read_param_file(path), str(path))
 
 
-def default_config_path() -> Path:
-    """config/scenario.yaml: from the source tree, else the installed share directory."""
-    here = Path(__file__).resolve().parent.parent / "config" / "scenario.yaml"
+def default_config_path(name: str = "scenario.yaml") -> Path:
+    """config/<name> (default scenario.yaml): from the source tree, else the installed share directory."""
+    here = Path(__file__).resolve().parent.parent / "config" / name
     if here.is_file():
         return here
     try:
         from ament_index_python.packages import get_package_share_directory
-        return Path(get_package_share_directory("heli_ft_control")) / "config" / "scenario.yaml"
+        return Path(get_package_share_directory("heli_ft_control")) / "config" / name
     except Exception:  # noqa: BLE001 - no ament index: plain venv
         return here

@@ -65,6 +65,30 @@ if os.environ.get("NUMBA_CACHE_DIR") == str(CACHE_DIR):
     numba.config.CACHE_DIR = str(CACHE_DIR)
 
 
+def _defer_blas_probe() -> None:
+    """Keep numba's first kernel call from importing scipy.linalg (docs/MODEL.md, "Fast core").
+
+    ``numba.np.arraymath`` probes for BLAS at import (it imports ``scipy.linalg.cython_blas``),
+    which costs ~0.22 CPU-s in every process that loads a kernel, on the nodes' start-up
+    path; no kernel of this project uses BLAS. The module is imported here with that one
+    import blocked, and its flag then set to what the probe would have found: the lowering
+    of ``np.dot`` & co. calls ``ensure_blas()`` itself when a kernel (a user's) needs it, so
+    BLAS keeps working, imported only then."""
+    import importlib.util
+    import sys
+    if "numba.np.arraymath" in sys.modules or "scipy.linalg.cython_blas" in sys.modules:
+        return
+    sys.modules["scipy.linalg.cython_blas"] = None  # type: ignore[assignment]  # import -> ImportError
+    try:
+        import numba.np.arraymath as arraymath
+    finally:
+        del sys.modules["scipy.linalg.cython_blas"]
+    arraymath._HAVE_BLAS = importlib.util.find_spec("scipy") is not None
+
+
+_defer_blas_probe()
+
+
 def kernel(fn=None, *, inline: bool = False):
     """Compile ``fn`` with numba: nopython, cached, IEEE arithmetic (no fastmath), numpy's
     error model (a division by zero gives inf/nan, which the guards catch, instead of a

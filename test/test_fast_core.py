@@ -43,6 +43,21 @@ def test_every_kernel_is_compiled_and_cached():
     assert list(jit.CACHE_DIR.rglob("*closed_loop*.nbi")), "closed_loop is not in the kernel cache"
 
 
+def test_loading_a_kernel_does_not_import_scipy_and_blas_still_works():
+    """A node's first kernel call skips numba's BLAS probe (scipy.linalg); np.dot still compiles."""
+    code = (
+        "import sys\n"
+        "from heli_sim.plant import Plant, PlantConfig\n"
+        "Plant(PlantConfig(), 0, 1.0).step((0.0, 0.0, 0.0, 0.0), 0.005)\n"
+        "assert 'scipy.linalg' not in sys.modules, 'scipy.linalg imported'\n"
+        "import numba, numpy as np\n"
+        "dot = numba.njit(lambda a, b: np.dot(a, b))\n"
+        "assert dot(np.ones(3), np.ones(3)) == 3.0\n"
+        "print('ok')\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
+
+
 def test_metrics_equal_the_previous_implementation(repo):
     """Seeds 0-19, every controller, every Table 2 metric against commit 87b675a's values
     (test/data/reference_metrics.json, written by tools/make_reference_metrics.py)."""

@@ -342,7 +342,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.foxglove is not None and args.observer_eval:
         ap.error("--foxglove streams a replay; it does not combine with --observer-eval")
     import os
+
+    from heli_ft_control.ros.domain import dds_defaults
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    dds_defaults(os.environ)
     try:
         code = observer_eval(args) if args.observer_eval else play(args)
     except BagError as exc:

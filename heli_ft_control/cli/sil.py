@@ -38,9 +38,9 @@ from heli_ft_control.bag.read import read_run
 from heli_ft_control.config import (COMMON, default_config_path, load_run_config, read_param_file, resolve,
                                     write_param_file)
 from heli_ft_control.control.controllers import MODES
-from heli_ft_control.ros.domain import graph_environment, lease_domain
+from heli_ft_control.ros.domain import dds_defaults, graph_environment, lease_domain
 from heli_ft_control.bag.recover import is_unclosed, recover
-from heli_ft_control.ros.graph import NODES, ExternalNode, RunOutcome, executable, run_graph
+from heli_ft_control.ros.graph import NODES, WATCHER, ExternalNode, RunOutcome, executable, run_graph
 from heli_ft_control.errors import BagError, ConfigError
 from heli_ft_control.analysis.report import comparison, console_table, write_tables
 
@@ -250,13 +250,13 @@ def check_foxglove(args) -> None:
         s.close()
 
 
-def foxglove_params(args, params: Path) -> None:
-    """With --foxglove, the plant also waits for the bridge (so the view sees every step)."""
-    if args.foxglove is None:
-        return
+def plant_peers(args, params: Path) -> None:
+    """The plant also waits for the launcher's status watcher (ros/graph.py StatusWatcher) and,
+    with --foxglove, for the bridge (so the view sees every step)."""
     sections = read_param_file(params)
     wait_for = resolve(sections, "plant")["wait_for"]
-    write_param_file(sections, {"plant": {"wait_for": f"{wait_for},foxglove_bridge"}}, params)
+    extra = [WATCHER] + (["foxglove_bridge"] if args.foxglove is not None else [])
+    write_param_file(sections, {"plant": {"wait_for": ",".join([wait_for] + extra)}}, params)
 
 
 def foxglove_extra(args) -> dict[str, list[str]]:
@@ -293,6 +293,7 @@ def _main(argv: list[str] | None = None) -> int:
         print(f"sil: error: {exc}", file=sys.stderr)
         return 2
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    dds_defaults(os.environ)            # for the status watcher in this process
     controller = args.controller or ("ft_do" if not externals else None)
     modes = list(MODES) if controller == "all" else [controller] if controller else []
     # (label, built-in controller mode, external nodes) of every run, built-in ones first
@@ -331,7 +332,7 @@ def _main(argv: list[str] | None = None) -> int:
                       f"discovery {env['ROS_AUTOMATIC_DISCOVERY_RANGE']}, bag {batch / label}", flush=True)
                 logs = batch / "logs" / label
                 params = run_params(mode, args, cfg_path, batch, logs, label if ext else None)
-                foxglove_params(args, params)
+                plant_peers(args, params)
                 if ext is not None:
                     print(f"sil: {label}: external {ext.role}: {ext.command} (log {logs / (ext.role + '.log')}; "
                           f"HELI_PARAMS_FILE={params})", flush=True)

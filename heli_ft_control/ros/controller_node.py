@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import sys
 
+import numpy as np
+
 from heli_msgs.msg import (ActuatorCommand, ControllerDiagnostics, DisturbanceEstimate, HeliState, RunStatus,
                            TrajectoryReference)
 
@@ -20,6 +22,8 @@ from heli_ft_control import topics
 from heli_ft_control.config import controller_config_from, model_from
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.control.controllers import MODE_CODES
+from heli_ft_control.control.observer import DisturbanceEstimateValue
+from heli_ft_control.control.reference import ReferenceSample
 from heli_ft_control.control.plugins import load_controller
 from heli_ft_control.records import VehicleState
 from heli_ft_control.ros.common import INPUT_RANGE, HeliNode, StateInput, run_node
@@ -57,11 +61,26 @@ class ControllerNode(StateInput, HeliNode):
         self._read_est = CdrReader("heli_msgs/msg/DisturbanceEstimate")
         self._cmd_cdr = CdrEncoder("heli_msgs/msg/ActuatorCommand", "body")
         self._diag_cdr = CdrEncoder("heli_msgs/msg/ControllerDiagnostics", "ned", {"guard_reason": ""})
+        if not self.plugin:
+            self._warm_up()
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(TrajectoryReference, topics.REFERENCE, self.on_ref, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(DisturbanceEstimate, topics.ESTIMATE, self.on_est, LOCKSTEP_SUB_QOS, raw=True)
         self.ready_when([self.cmd_pub], [topics.STATE, topics.REFERENCE]
                         + ([topics.ESTIMATE] if self.controller.uses_estimate else []))
+
+    def _warm_up(self) -> None:
+        """Load the built-in law's compiled kernels before the run, not at its first step
+        (docs/GRAPH.md, "Speed of the graph"): one step of a throwaway law at hover. Not done
+        for a plugin, whose compute may have side effects."""
+        law = load_controller(self.mode)
+        law.reset(model_from(self.values), controller_config_from(self.values), self.dt)
+        z = np.zeros(3)
+        est = DisturbanceEstimateValue(z, z, z, z, z, z) if law.uses_estimate else None
+        try:
+            law.compute(0.0, VehicleState(z, z, z, z), ReferenceSample(t=0.0, pos=np.zeros((5, 3))), est)
+        except Diverged:
+            pass
 
     def on_ref(self, raw: bytes) -> None:
         stamp, vals = self._read_ref.read(raw)

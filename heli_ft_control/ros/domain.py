@@ -97,9 +97,26 @@ def lease_domain(start: int | None = None) -> DomainLease:
 def graph_environment(domain_id: int, base: dict[str, str] | None = None) -> dict[str, str]:
     """Environment for the processes of one graph: its own domain, discovery on loopback.
 
-    A user's explicit ROS_AUTOMATIC_DISCOVERY_RANGE is kept; otherwise LOCALHOST.
+    A user's explicit ROS_AUTOMATIC_DISCOVERY_RANGE is kept; otherwise LOCALHOST. The
+    project's Fast DDS discovery profile is added (:func:`dds_defaults`).
     """
     env = dict(os.environ if base is None else base)
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", LOCALHOST)
+    dds_defaults(env)
     return env
+
+
+PROFILE_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
+
+
+def dds_defaults(env) -> None:
+    """Point Fast DDS at config/fastdds_profile.xml (longer initial announcements; docs/GRAPH.md,
+    "Discovery at start-up") unless the user set their own profile file or another RMW.
+    ``env`` is a dict or ``os.environ`` (then call it before the process's first participant)."""
+    if PROFILE_VARIABLE in env or env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp") != "rmw_fastrtps_cpp":
+        return
+    from heli_ft_control.config import default_config_path
+    profile = default_config_path("fastdds_profile.xml")
+    if profile.is_file():
+        env[PROFILE_VARIABLE] = str(profile)

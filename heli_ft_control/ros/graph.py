@@ -171,11 +171,18 @@ class NodeProcesses:
         self.exit_seconds: dict[str, float] = {}
 
     def start(self, name: str, params: Path, command: list[str] | None = None) -> subprocess.Popen:
-        """Start node ``name`` (its executable unless ``command`` is given) with ``params``."""
+        """Start node ``name`` (its executable unless ``command`` is given) with ``params``.
+
+        A ``command`` (``sil --node-command``: ``ssh``, ``time``, ``perf stat``, ...) runs in
+        its own process group and is signalled as one: a wrapper that ignores SIGINT or dies
+        of SIGKILL must not leave the node it started running."""
         self._files[name] = open(self.logs / f"{name}.log", "w", encoding="utf-8")
         cmd = (command or executable(name)) + ["--ros-args", "--params-file", str(params)]
+        if command:
+            self.groups.add(name)
         self.procs[name] = subprocess.Popen(cmd, env=self.env, stdin=subprocess.DEVNULL,
-                                            stdout=self._files[name], stderr=subprocess.STDOUT)
+                                            stdout=self._files[name], stderr=subprocess.STDOUT,
+                                            start_new_session=bool(command))
         return self.procs[name]
 
     def start_external(self, name: str, words: list[str], env: dict[str, str]) -> subprocess.Popen:
@@ -271,8 +278,18 @@ class NodeProcesses:
         return remove_stale_shm(groups, ignore_own_participants=own_participants_closed)
 
 
+# the name the launcher's status watcher reports on /heli/ready (sil adds it to the plant's wait_for)
+WATCHER = "sil"
+
+
 class StatusWatcher:
-    """A tiny rclpy node on the graph's domain that follows /heli/status."""
+    """A tiny rclpy node on the graph's domain that follows /heli/status.
+
+    It is a peer of the start-up handshake (``WATCHER`` in the plant's ``wait_for``): once it
+    has matched the plant's /heli/status publisher it reports ready on /heli/ready, so the
+    launcher sees the run from its first status to its last the moment they are published.
+    Without it, a watcher that discovered the plant late got the final status up to ~2 s
+    after the run had ended (measured on 2 cores), and every graph waited that long."""
 
     def __init__(self, domain_id: int) -> None:
         import rclpy
@@ -289,7 +306,12 @@ class StatusWatcher:
         rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("sil_status", context=self.context)
         self.status = None
+        self._status_topic = topics.STATUS
         self.node.create_subscription(RunStatus, topics.STATUS, self._cb, LATCHED_QOS)
+        from std_msgs.msg import String
+        self._ready = String(data=WATCHER)
+        self._ready_pub = self.node.create_publisher(String, topics.READY, LATCHED_QOS)
+        self._announced = False
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
@@ -297,6 +319,9 @@ class StatusWatcher:
         self.status = msg
 
     def spin(self, timeout: float) -> None:
+        if not self._announced and self.node.count_publishers(self._status_topic) >= 1:
+            self._ready_pub.publish(self._ready)
+            self._announced = True
         self.executor.spin_once(timeout_sec=timeout)
 
     def close(self) -> None:

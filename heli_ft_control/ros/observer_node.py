@@ -36,6 +36,10 @@ class ObserverNode(StateInput, HeliNode):
         self._read_state = CdrReader("heli_msgs/msg/HeliState")
         self._read_cmd = CdrReader("heli_msgs/msg/ActuatorCommand")
         self._cdr = CdrEncoder("heli_msgs/msg/DisturbanceEstimate", "ned")
+        # load the compiled kernel before the run, not at its first step: a throwaway observer
+        z = np.zeros(3)
+        DisturbanceObserver(model_from(self.values), observer_config_from(self.values)).update_arrays(
+            z, z, z, np.zeros(4), self.dt)
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_SUB_QOS, raw=True)
         self.ready_when([self.pub], [topics.STATE])

@@ -63,6 +63,12 @@ class PlantNode(HeliNode):
         self._clock_cdr = CdrEncoder("rosgraph_msgs/msg/Clock")
         self._state_cdr = CdrEncoder("heli_msgs/msg/HeliState", "ned")
         self._truth_cdr = CdrEncoder("heli_msgs/msg/DisturbanceEstimate", "ned")
+        # load the compiled kernels now, before the run, not at its first step (docs/GRAPH.md,
+        # "Speed of the graph"): a throwaway plant of the same configuration, one step
+        warm = Plant(self.plant.config, v["seed"], 2 * self.dt)
+        warm.step(self.last_valid, self.dt)
+        state_cdr(self._state_cdr, 0, 0, warm.state_arrays(), 0, 0)
+        estimate_cdr(self._truth_cdr, 0, warm.truth(), 0)
 
     # ------------------------------------------------------------------ inputs
     def on_ready(self, msg: String) -> None:
@@ -205,12 +211,21 @@ class PlantNode(HeliNode):
         self.exit_code = EXIT_DIVERGED
 
     def on_exit(self) -> None:
-        wait = Duration(seconds=0.5 if STOP.is_set() else 2.0)
-        for pub in (self.state_pub, self.truth_pub, self.status_pub):
+        """Give the last messages time to be acknowledged (up to 2 s, 0.5 s once stopping).
+
+        The wait is in 0.1 s slices and ends at the launcher's SIGINT: ``sil`` stops the
+        plant only after the recorder has closed a complete bag, and Fast DDS acknowledges
+        only on its next heartbeat (seconds apart), so an unbroken wait cost every graph ~2 s."""
+        deadline = time.monotonic() + (0.5 if STOP.is_set() else 2.0)
+        slice_ = Duration(seconds=0.1)
+        pending = [self.state_pub, self.truth_pub, self.status_pub]
+        while pending and time.monotonic() < deadline:
             try:
-                pub.wait_for_all_acked(wait)
+                pending = [p for p in pending if not p.wait_for_all_acked(slice_)]
             except Exception:  # noqa: BLE001 - context already shut down
-                pass
+                return
+            if STOP.is_set() and (self.k >= self.n_steps or self.exit_code != 0):
+                return          # stopped after the run's end: the final status is out
 
 
 def _body(node: PlantNode, executor) -> None:

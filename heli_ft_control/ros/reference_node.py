@@ -33,6 +33,7 @@ class ReferenceNode(HeliNode):
         self.next_k = 0
         self._dt_ns = self.dt_ns
         self._cdr = CdrEncoder("heli_msgs/msg/TrajectoryReference", "ned")
+        reference_cdr(self._cdr, 0, self.reference.sample(0.0))     # load the kernel before the run
         self.pub = self.create_publisher(TrajectoryReference, topics.REFERENCE, LOCKSTEP_QOS)
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
         self.ready_when([self.pub], [topics.STATE])

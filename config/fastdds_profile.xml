@@ -1,0 +1,29 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  Fast DDS participant defaults for the processes of a heli_ft_control graph
+  (docs/GRAPH.md, "Discovery at start-up"). sil and the graph runner set
+  FASTRTPS_DEFAULT_PROFILES_FILE to this file unless the user has set it.
+
+  Only the initial announcements change: a participant announces itself 40 times,
+  100 ms apart (Fast DDS default: 5 times), so for 4 s instead of 0.5 s. A participant
+  that starts later than that window (nodes import for ~0.5-2 s on two cores, and the
+  launcher's status watcher starts before them) would otherwise learn of the earlier
+  ones only at their next periodic announcement, up to 3 s later.
+  Transports, discovery range and QoS stay as ROS 2 sets them.
+-->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <participant profile_name="heli_ft_control_participant" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <initialAnnouncements>
+              <count>40</count>
+              <period><nanosec>100000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>

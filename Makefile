@@ -46,6 +46,9 @@ $(BUILD_STAMP): $(VENV_STAMP) $(BUILD_INPUTS)
 	# numba keys its cache by source path: warm the installed copy (the nodes) and the tree
 	$(WS) cd /tmp && python -P -m heli_ft_control.sim.warm
 	$(WS) python -m heli_ft_control.sim.warm
+	# byte-compile the installed packages once (with PYTHONDONTWRITEBYTECODE set, as on some
+	# machines, every node process would otherwise compile them from source at start-up)
+	$(WS) python -m compileall -q install/heli_ft_control/lib install/heli_example_controller/lib > /dev/null
 	@touch $@
 
 build: $(BUILD_STAMP)

@@ -73,3 +73,33 @@ def test_installed_msg_definitions_parse_with_rosbags():
         expected = list(filled(t).get_fields_and_field_types())
         fields = [f for f in cls.__dataclass_fields__ if not f.startswith("__") and not f.isupper()]
         assert fields == expected, t
+
+
+_NODE = "import rclpy; rclpy.init(); n = rclpy.create_node('profile_probe'); n.destroy_node(); rclpy.shutdown()"
+
+
+def test_fastdds_discovery_profile_is_installed_parsed_by_fast_dds_and_yields_to_the_users(graph_env, tmp_path):
+    """docs/GRAPH.md "Discovery at start-up": the graph's processes get config/fastdds_profile.xml,
+    Fast DDS reads it without an error (a broken copy shows that it is read), a user's own wins."""
+    import xml.etree.ElementTree as ET
+
+    from ament_index_python.packages import get_package_share_directory
+
+    from heli_ft_control.ros.domain import PROFILE_VARIABLE, graph_environment
+    profile = Path(graph_env[PROFILE_VARIABLE])
+    installed = Path(get_package_share_directory("heli_ft_control")) / "config" / "fastdds_profile.xml"
+    assert installed.is_file() and profile.read_bytes() == installed.read_bytes()
+    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    count = ET.parse(profile).getroot().find(".//f:initialAnnouncements/f:count", ns)
+    assert count is not None and int(count.text) == 40
+    ok = subprocess.run([sys.executable, "-c", _NODE], env=graph_env, capture_output=True, text=True, timeout=60)
+    assert ok.returncode == 0 and "XMLPARSER" not in ok.stderr + ok.stdout, ok.stderr
+    broken = tmp_path / "broken.xml"
+    broken.write_text(profile.read_text().replace("<count>40</count>", "<count>forty</count>"))
+    bad = subprocess.run([sys.executable, "-c", _NODE], env={**graph_env, PROFILE_VARIABLE: str(broken)},
+                         capture_output=True, text=True, timeout=60)
+    assert "XMLPARSER" in bad.stderr + bad.stdout, "Fast DDS did not read the profile file"
+    mine = graph_environment(7, base={"PATH": os.environ["PATH"], PROFILE_VARIABLE: str(broken)})
+    assert mine[PROFILE_VARIABLE] == str(broken)
+    other = graph_environment(7, base={"PATH": os.environ["PATH"], "RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"})
+    assert PROFILE_VARIABLE not in other

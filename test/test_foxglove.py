@@ -151,10 +151,12 @@ def test_shipped_layout_is_generated_by_make_layout_and_installed():
 
 
 def test_sil_foxglove_streams_the_running_graph(tmp_path, graph_env):
+    """The "watch it fly" demo (--realtime): the bridge samples the graph at 50 Hz of wall
+    time, so 3 s of flight stream ~150 states; each equals the bag's message of its stamp."""
     port = free_port()
     cfg = short_config(tmp_path, seed=1, duration=3.0)
     proc = subprocess.Popen([exe("sil"), "--progress", "never", "--controller", "ft_do", "--config", str(cfg),
-                             "--out", str(tmp_path / "bags"), "--foxglove", str(port)],
+                             "--out", str(tmp_path / "bags"), "--foxglove", str(port), "--realtime"],
                             env=graph_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         channels, data = asyncio.run(_client(port, proc, timeout=120))

@@ -17,15 +17,20 @@ reference it also publishes:
 
 The bridge subscribes to a graph topic only while a client subscribes to a channel made
 from it (the latched status always), so an idle live view costs the graph nothing per
-step; derived channels are computed only while a client subscribes to them (transforms
-and poses every POSE_EVERY steps). So that the live view never holds the graph back, the
-bridge runs at
-the lowest CPU priority (nice 19: it gets what the graph leaves idle) and subscribes
-BEST_EFFORT to the lockstep topics (a reliable reader would have the publishers keep and
-resend samples for it); when it falls behind, it skips samples. The run status is
-subscribed latched. It
-reports on ``/heli/ready`` like the nodes, and ``sil --foxglove`` adds it to the plant's
-``wait_for``, so the first step is not sent before the bridge's subscriptions are up.
+step; derived channels are computed only while a client subscribes to them. So that the
+live view never holds the graph back (docs/GRAPH.md, "Live view"):
+
+- it *samples* the lockstep topics instead of taking every message: their subscriptions
+  (BEST_EFFORT, keep-last 1; the reference 4, so that the state's own reference is there)
+  belong to a second node that no executor spins, and every 1/``--rate`` wall seconds
+  (default 50 Hz) the bridge takes what they hold, i.e. the latest sample of each topic.
+  A message the bridge does not take costs it nothing in Python; what reaches a client is
+  a sample of the run (every value as recorded), the bag has every message;
+- it runs under SCHED_IDLE (else nice 19): only on CPU time the graph leaves idle.
+
+The run status is subscribed latched and handled as it comes. The bridge reports on
+``/heli/ready`` like the nodes, and ``sil --foxglove`` adds it to the plant's ``wait_for``,
+so the first step is not sent before the bridge's subscriptions are up.
 
 :class:`LiveStream` has no ROS dependency: ``replay BAG --foxglove`` feeds it from a bag.
 """
@@ -36,6 +41,7 @@ import math
 import os
 import queue
 import sys
+import time
 
 from heli_ft_control import topics
 from heli_ft_control.stamps import NS_PER_S, header_stamp_ns
@@ -49,9 +55,11 @@ REFERENCE_POSE = "/heli/reference_pose"
 SCENE = "/heli/scene"
 WORLD, NED, BODY, REF_FRAME = "world", "ned", "base_link", "reference"
 PATH_EVERY = 10        # steps between path points
-POSE_EVERY = 2         # steps between transforms/poses (100 Hz of simulated time at 5 ms)
-NICE = 19              # the bridge's CPU priority: only what the graph leaves idle
-SCENE_EVERY = 40       # steps between scene updates (5 per simulated second at 5 ms)
+POSE_PERIOD = 0.02     # wall seconds between transforms/poses (50 Hz)
+SCENE_PERIOD = 0.2     # wall seconds between scene updates (5 Hz)
+NICE = 19              # the bridge's CPU priority where SCHED_IDLE is not available
+DEFAULT_RATE = 50.0    # Hz (wall clock): how often the bridge samples the lockstep topics
+SAMPLE_DEPTH = {topics.REFERENCE: 4}   # keep-last depth of the sampled subscriptions (else 1)
 FORWARDED = {t: ty for t, ty in topics.RECORDED.items() if t != topics.CLOCK}   # /clock -> broadcast_time
 RUN_STATES = {0: "running", 1: "finished", 2: "diverged", 3: "failed"}
 
@@ -77,10 +85,12 @@ class LiveStream:
 
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
                  schemas: dict[str, tuple[str, str]] | None = None, name: str = "heli_ft_control",
-                 on_demand: "queue.SimpleQueue | None" = None) -> None:
+                 on_demand: "queue.SimpleQueue | None" = None, sampled: bool = False) -> None:
         """``schemas``: topic -> (ros type, ros2msg text); default: every recorded topic.
         ``on_demand``: a queue that receives (source topic, +1/-1) whenever a client
-        subscribes to / unsubscribes from a channel fed by that topic (see :func:`sources`)."""
+        subscribes to / unsubscribes from a channel fed by that topic (see :func:`sources`).
+        ``sampled``: fed with samples of the topics (the bridge), not every message (replay):
+        every reference fed is a path point."""
         import foxglove
         from foxglove import Capability, Channel, Schema
         from foxglove.channels import FrameTransformsChannel, PoseInFrameChannel, SceneUpdateChannel
@@ -88,6 +98,7 @@ class LiveStream:
         from heli_ft_control.bag.cdr import Decoder, plan_for
 
         self.fg = foxglove
+        self._sampled = sampled
         if schemas is None:
             from heli_ft_control.bag.msgdefs import full_msgdef
             schemas = {t: (ty, full_msgdef(ty)) for t, ty in FORWARDED.items()}
@@ -128,6 +139,9 @@ class LiveStream:
         self.ref_path: list[tuple[float, float, float]] = []
         self.flown: list[tuple[float, float, float]] = []
         self._ref_count = 0
+        self._last_path_step = None
+        self._next_pose = 0.0
+        self._next_scene = 0.0
         self._state_name = None
         self.forwarded = 0
 
@@ -152,9 +166,11 @@ class LiveStream:
         # always kept (the reference runs up to 200 steps ahead, so a client that subscribes
         # late still gets the tracking error); pruned as the states pass
         d = self._dec_ref(raw)
+        if d["header"] in self.refs:
+            return                                               # sampled twice
         self.refs[d["header"]] = (d["position"], d["yaw"])       # matched to the state by stamp
         self._ref_count += 1
-        if self._ref_count % PATH_EVERY == 0:
+        if self._ref_count % PATH_EVERY == 0 or self._sampled:
             self.ref_path.append(d["position"])
 
     def _on_state(self, raw: bytes, log_time_ns: int) -> None:
@@ -168,14 +184,17 @@ class LiveStream:
         d = self._dec_state(raw)
         k = int(d["step"])
         p = d["position"]
-        if k % PATH_EVERY == 0:
+        if self._last_path_step is None or k - self._last_path_step >= PATH_EVERY:
             self.flown.append(tuple(p))
+            self._last_path_step = k
         if ref is not None:
             e = (p[0] - ref[0][0], p[1] - ref[0][1], p[2] - ref[0][2])
             self.error.log({"t": log_time_ns / NS_PER_S, "step": k, "x": e[0], "y": e[1], "z": e[2],
                             "norm": math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)}, log_time=log_time_ns)
-        if k % POSE_EVERY:
+        now = time.monotonic()
+        if now < self._next_pose:
             return
+        self._next_pose = now + POSE_PERIOD
         m = self.fg.messages
         ts = m.Timestamp(sec=log_time_ns // NS_PER_S, nsec=log_time_ns % NS_PER_S)
         q = quat_zyx(*d["euler"])
@@ -196,7 +215,8 @@ class LiveStream:
                                                translation=rp, rotation=rq))
             self.ref_pose.log(m.PoseInFrame(timestamp=ts, frame_id=NED, pose=rpose), log_time=log_time_ns)
         self.tf.log(m.FrameTransforms(transforms=transforms), log_time=log_time_ns)
-        if k % SCENE_EVERY == 0:
+        if now >= self._next_scene:
+            self._next_scene = now + SCENE_PERIOD
             self.scene.log(self._scene(ts), log_time=log_time_ns)
 
     def _scene(self, ts):
@@ -246,38 +266,64 @@ def sources(channel: str) -> tuple[str, ...]:
     return (channel,)
 
 
+def lowest_priority() -> None:
+    """Run every thread of this process (Python, DDS, the WebSocket server; threads started
+    later inherit it) only on CPU time the graph leaves idle: SCHED_IDLE where the OS has
+    it, else nice 19. Called once the bridge has reported ready: at start-up it competes
+    like any node, so that on a busy machine it is not starved past the plant's timeout."""
+    try:
+        tids = [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        tids = [0]
+    for tid in tids:
+        try:
+            os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
+        except (AttributeError, OSError):
+            try:
+                os.setpriority(os.PRIO_PROCESS, tid, NICE)
+            except OSError:
+                pass
+
+
 def address(host: str, port: int) -> str:
     return f"ws://{host}:{port}"
 
 
 # --- the ROS node -------------------------------------------------------------------------
 class _Subscriptions:
-    """The bridge's DDS subscriptions: the latched status always, every other topic only
-    while a Foxglove client subscribes to a channel made from it (like ROS' foxglove_bridge),
-    so an idle live view costs the graph nothing per step."""
+    """The bridge's DDS subscriptions: the latched status always (handled as it comes), every
+    other topic only while a Foxglove client subscribes to a channel made from it (like ROS'
+    foxglove_bridge), so an idle live view costs the graph nothing per step. The lockstep
+    topics are sampled: their subscriptions belong to ``sampler``, a node that no executor
+    spins, and :meth:`poll` takes what their keep-last histories hold."""
 
-    def __init__(self, node, stream: LiveStream, requests) -> None:
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
+    def __init__(self, node, sampler, stream: LiveStream, requests) -> None:
         from heli_ft_control.ros.qos import LATCHED_QOS
-        self.node, self.stream, self.requests = node, stream, requests
-        self.live_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
-                                   reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+        self.node, self.sampler, self.stream, self.requests = node, sampler, stream, requests
         self.latched_qos = LATCHED_QOS
         self.count: dict[str, int] = {t: 0 for t in FORWARDED}
         self.subs: dict[str, object] = {}
+        self.sampled = 0
         for t in (topics.STATUS, topics.GUARD):
             self._subscribe(t)
+
+    @staticmethod
+    def _sample_qos(topic: str):
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=SAMPLE_DEPTH.get(topic, 1),
+                          reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
 
     def _subscribe(self, topic: str) -> None:
         pkg, _, name = FORWARDED[topic].split("/")
         cls = getattr(__import__(f"{pkg}.msg", fromlist=[name]), name)
-        qos = self.latched_qos if topic in (topics.STATUS, topics.GUARD) else self.live_qos
         stream = self.stream
-
-        def cb(data, topic=topic) -> None:
-            stream.message(topic, data, header_stamp_ns(data))
-        self.subs[topic] = self.node.create_subscription(cls, topic, cb, qos, raw=True)
+        if topic in (topics.STATUS, topics.GUARD):
+            def cb(data, topic=topic) -> None:
+                stream.message(topic, data, header_stamp_ns(data))
+            self.subs[topic] = self.node.create_subscription(cls, topic, cb, self.latched_qos, raw=True)
+        else:
+            self.subs[topic] = self.sampler.create_subscription(cls, topic, lambda _: None,
+                                                                self._sample_qos(topic), raw=True)
 
     def apply(self) -> None:
         """Create/destroy subscriptions for the client requests queued by the server thread."""
@@ -291,10 +337,27 @@ class _Subscriptions:
             if self.count[topic] and topic not in self.subs:
                 self._subscribe(topic)
             elif not self.count[topic] and topic in self.subs:
-                self.node.destroy_subscription(self.subs.pop(topic))
+                self.sampler.destroy_subscription(self.subs.pop(topic))
+
+    def poll(self) -> None:
+        """Feed the stream what the sampled subscriptions hold, references first (so the
+        state's own reference is known), each topic in stamp order."""
+        for topic in sorted(self.subs, key=lambda t: t != topics.REFERENCE):
+            if topic in (topics.STATUS, topics.GUARD):
+                continue
+            sub = self.subs[topic]
+            got = []
+            while True:
+                taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                got.append(taken[0])
+            for raw in sorted(got, key=header_stamp_ns):
+                self.stream.message(topic, raw, header_stamp_ns(raw))
+                self.sampled += 1
 
 
-def _make_node(stream: LiveStream, requests):
+def _make_nodes(stream: LiveStream, requests):
     from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
     from std_msgs.msg import String
@@ -302,7 +365,8 @@ def _make_node(stream: LiveStream, requests):
     from heli_ft_control.ros.qos import LATCHED_QOS
 
     node = Node("foxglove_bridge")
-    subs = _Subscriptions(node, stream, requests)
+    sampler = Node("foxglove_bridge_sampler")
+    subs = _Subscriptions(node, sampler, stream, requests)
     # start-up handshake: with `sil --foxglove` the plant also waits for this node, so a
     # client connected by then sees the run from its first step (announced once every
     # lockstep topic has a publisher)
@@ -314,9 +378,10 @@ def _make_node(stream: LiveStream, requests):
         if all(node.count_publishers(t) >= 1 for t in lockstep):
             timer.cancel()
             ready.publish(String(data=node.get_name()))
+            lowest_priority()
     timer = node.create_timer(0.05, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
     node._heli_keep = (ready, timer)
-    return node, subs
+    return node, sampler, subs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -334,11 +399,14 @@ def main(argv: list[str] | None = None) -> int:
                                  "Foxglove (Foxglove WebSocket protocol).")
     ap.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"TCP port (default {DEFAULT_PORT})")
     ap.add_argument("--host", default=DEFAULT_HOST, help=f"address to bind (default {DEFAULT_HOST})")
+    ap.add_argument("--rate", type=float, default=DEFAULT_RATE,
+                    help=f"how often to sample the lockstep topics [Hz, wall clock] (default {DEFAULT_RATE:g})")
     args = ap.parse_args(remove_ros_args(argv)[1:])
-    os.nice(NICE)
+    if not 0 < args.rate <= 1000:
+        ap.error(f"--rate must be in (0, 1000] Hz, got {args.rate}")
     requests = queue.SimpleQueue()
     try:
-        stream = LiveStream(args.host, args.port, on_demand=requests)
+        stream = LiveStream(args.host, args.port, on_demand=requests, sampled=True)
     except Exception as exc:  # noqa: BLE001 - the SDK raises RuntimeError/OSError-like errors on bind
         print(f"foxglove_bridge: error: cannot serve on {address(args.host, args.port)}: {exc}", file=sys.stderr,
               flush=True)
@@ -347,21 +415,29 @@ def main(argv: list[str] | None = None) -> int:
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, common._request_stop)
     signal.signal(signal.SIGTERM, common._request_stop)
-    node = None
+    node = sampler = subs = None
+    period = 1.0 / args.rate
     try:
-        node, subs = _make_node(stream, requests)
+        node, sampler, subs = _make_nodes(stream, requests)
         executor = common.make_executor()
-        executor.add_node(node)
+        executor.add_node(node)             # not the sampler: its messages wait to be taken
+        next_poll = time.monotonic()
         while common.running():
             subs.apply()
-            common.spin_once(executor, common.POLL)
+            subs.poll()
+            next_poll = max(next_poll + period, time.monotonic())
+            while (left := next_poll - time.monotonic()) > 0:
+                common.spin_once(executor, left)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        print(f"foxglove_bridge: {stream.forwarded} messages forwarded", flush=True)
+        sampled = subs.sampled if subs is not None else 0
+        print(f"foxglove_bridge: {stream.forwarded} messages forwarded ({sampled} lockstep samples taken)",
+              flush=True)
         stream.close()
-        if node is not None:
-            node.destroy_node()
+        for n in (sampler, node):
+            if n is not None:
+                n.destroy_node()
         rclpy.try_shutdown()
     return 0
 

@@ -53,7 +53,7 @@ def measure(seeds: int, jobs: int, repeat: int) -> dict:
             res = run(cfg, mode, record=False)
             walls.append(time.perf_counter() - t0)
             cpus.append(time.process_time() - c0)
-        out["single"][mode] = {"wall": min(walls), "cpu": min(cpus), "sim": float(res.t[-1]), "status": res.status}
+        out["single"][mode] = {"wall": min(walls), "cpu": min(cpus), "sim": float(res.t[-1]), "status": getattr(res, "ending", res.status)}
     if seeds:
         t0 = time.perf_counter()
         rows = many(cfg, list(range(seeds)), list(MODES), jobs)

@@ -1,22 +1,41 @@
 """Typed records of what crosses the layers: vehicle state, run results, campaign rows.
 
-``VehicleState`` is what a controller or observer plugin reads at a step; ``RunResult`` is
-one run, whether it came from ``simulate`` (``heli_ft_control.sim.closed_loop.run``) or a
-study; ``RunSummary`` is one row of a campaign (metrics, divergence, timing, and the
-``RunResult`` only when trajectories were asked for). Metrics are the nested dict of
+``VehicleState`` is what a controller or observer plugin reads at a step. ``RunResult`` is
+one run, the same type whether it came from ``simulate`` / a campaign / a study
+(``heli_ft_control.sim.closed_loop.run``) or from a recorded bag
+(``heli_ft_control.bag.read.read_run``): the state samples, the reference and the commands,
+how the run ended (``status``, ``status_reason``, ``status_sim_time``; ``diverged`` is
+derived from them) and, filled only by the source that has them, the simulation's
+estimate/truth arrays or the bag's path, metadata, per-topic series and counts. Its
+``metrics`` and ``extended_metrics()`` are computed from those fields by the same code for
+both sources. ``RunSummary`` is one row of a campaign (metrics, divergence, timing, and
+the ``RunResult`` only when trajectories were asked for). Metrics are the nested dict of
 ``heli_ft_control.metrics.tracking_metrics``: {axis: {metric: value}} (type ``Metrics``).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
 from heli_sim.errors import Diverged
 
+from heli_ft_control.metrics import CHATTER_CUTOFF, SETTLE_BAND, flat_metrics, run_metrics, tracking_metrics
+
 Vec = NDArray[np.float64]
 Metrics = dict[str, dict[str, float]]
+
+# How a run ended: the plant's last /heli/status for a bag ("incomplete" also for a bag whose
+# recorder never closed it; "unknown" for a bag without status); finished or diverged for a simulation.
+STATUSES = ("finished", "diverged", "incomplete", "failed", "unknown")
+
+
+def _rows(width: int) -> Vec:
+    return np.zeros((0, width))
 
 
 @dataclass(frozen=True)
@@ -35,31 +54,90 @@ class VehicleState:
         return VehicleState(s[0:3].copy(), s[3:6].copy(), s[6:9].copy(), s[9:12].copy())
 
 
-@dataclass
+@dataclass(kw_only=True)
 class RunResult:
-    """One closed-loop run. Sample k is at t[k] = k T_c; ``command`` row k is u_k applied over
-    [t_k, t_k+1]. Without ``record`` only t, position and reference are filled (the others
-    have no rows)."""
+    """One run, simulated or read from a bag. Sample k is the state at t[k] = step[k] T_c;
+    ``command`` row k is u_k held over [t_k, t_k+1].
 
-    mode: str
-    seed: int
-    t: Vec
+    A simulation without ``record`` fills only t, step, position and reference (velocity,
+    euler, omega, command and the estimate/truth arrays have no rows). A bag's reference is
+    NaN at a step without a reference message; its commands are those of
+    /heli/actuator_cmd in the bag's order; its estimate and truth are in ``series`` (by
+    topic, with their own times), not in the ``estimate_*`` / ``truth_*`` arrays."""
+
+    mode: str                                  # controller: a built-in mode, a plugin "pkg.module:Class" or a label
+    seed: int | None
+    control_period: float                      # T_c [s]
+    t: Vec                                     # state times t_k [s]
     position: Vec
-    reference: Vec
     velocity: Vec
     euler: Vec
     omega: Vec
-    command: Vec
-    estimate_force: Vec
-    truth_force: Vec
-    estimate_moment: Vec
-    truth_moment: Vec
-    diverged: Diverged | None = None
-    metrics: Metrics = field(default_factory=dict)
+    reference: Vec                             # P_d at the state times
+    step: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    command: Vec = field(default_factory=lambda: _rows(4))
+    switch_time: float | None = None           # t_s of the run's reference (None: ReferenceConfig's default)
+    # how the run ended (one of STATUSES); for a diverged run the reason and the time of the divergence
+    status: str = "unknown"
+    status_reason: str = ""
+    status_sim_time: float = float("nan")      # simulated time of the end [s] (NaN: not known)
+    # the simulation's observer estimate and true lumped disturbance at the state times
+    estimate_force: Vec = field(default_factory=lambda: _rows(3))
+    truth_force: Vec = field(default_factory=lambda: _rows(3))
+    estimate_moment: Vec = field(default_factory=lambda: _rows(3))
+    truth_moment: Vec = field(default_factory=lambda: _rows(3))
+    # a bag's facts
+    path: Path | None = None
+    meta: dict[str, str] = field(default_factory=dict)          # the bag's heli_ft_control metadata record
+    series: dict[str, dict[str, NDArray]] = field(default_factory=dict)   # other topics, by field (and "t")
+    counts: dict[str, int] = field(default_factory=dict)        # messages per topic
+    rejected_commands: int = 0
+    late_commands: int = 0
+    recovery: str = ""                         # set when the bag was not closed: what was recovered
+
+    def __post_init__(self) -> None:
+        if self.status not in STATUSES:
+            raise ValueError(f"status must be one of {STATUSES}, got {self.status!r}")
 
     @property
-    def status(self) -> str:
-        return "ok" if self.diverged is None else f"diverged at t = {self.diverged.time:.3f} s ({self.diverged.reason})"
+    def end_time(self) -> float:
+        """Time of the last state sample [s] (0 without samples)."""
+        return float(self.t[-1]) if len(self.t) else 0.0
+
+    @property
+    def diverged(self) -> Diverged | None:
+        """When and why the run diverged (time: ``status_sim_time``, else the last sample), None if it did not."""
+        if self.status != "diverged":
+            return None
+        return Diverged(self.status_sim_time if math.isfinite(self.status_sim_time) else self.end_time,
+                        self.status_reason)
+
+    @property
+    def ending(self) -> str:
+        """How the run ended, in words: "ok", "diverged at t = 7.535 s (reason)", or the status and its reason."""
+        if self.status == "finished":
+            return "ok"
+        d = self.diverged
+        if d is not None:
+            return f"diverged at t = {d.time:.3f} s ({d.reason})"
+        return self.status + (f" ({self.status_reason})" if self.status_reason else "")
+
+    @cached_property
+    def metrics(self) -> Metrics:
+        """Table 2 metrics of the run (``metrics.tracking_metrics`` of t, position, reference)."""
+        return tracking_metrics(self.t, self.position, self.reference)
+
+    def extended_metrics(self, settle_band: float = SETTLE_BAND, cutoff: float = CHATTER_CUTOFF) -> dict:
+        """The study's flat metric row (``metrics.run_metrics``: error norm, settling after the
+        reference switch, effort and chattering of the commands, divergence)."""
+        switch = self.switch_time
+        if switch is None:
+            from heli_ft_control.control.reference import ReferenceConfig
+            switch = ReferenceConfig().switch_time
+        d = self.diverged
+        return flat_metrics(run_metrics(self.t, self.position, self.reference, self.command, self.control_period,
+                                        switch, None if d is None else d.time, "" if d is None else d.reason,
+                                        settle_band, cutoff))
 
 
 @dataclass

@@ -68,8 +68,7 @@ def test_example_node_flies_the_scenario_in_lockstep(scenario):
     m = bag.meta
     assert m["label"] == "pd" and m["controller_mode"] == "pd"
     # it flies the scenario: tracks to well under a metre on average
-    from heli_ft_control.analysis.report import run_metrics
-    met = run_metrics(bag)
+    met = bag.metrics
     assert all(met[ax]["mean_abs"] < 1.0 for ax in AXES), met
     # the bag reads with rosbags too (types from the bag itself)
     from rosbags.highlevel import AnyReader
@@ -109,8 +108,7 @@ def test_plugin_in_simulate_gives_the_node_metrics(scenario, tmp_path):
     assert res.returncode == 0, res.stdout + res.stderr
     runs = json.loads(out.read_text())["runs"]
     sim = next((r for r in runs if r.get("controller") == PLUGIN), runs[0])
-    from heli_ft_control.analysis.report import run_metrics
-    node = run_metrics(read_run(batch / "pd"))
+    node = read_run(batch / "pd").metrics
     for ax in AXES:
         for met in METRICS:
             assert sim["metrics"][ax][met] == pytest.approx(node[ax][met], rel=1e-9, abs=1e-12), (ax, met)
@@ -215,14 +213,14 @@ def test_bad_external_arguments_start_nothing(tmp_path, graph_env):
 def test_table_has_a_row_for_a_run_without_a_builtin_mode(tmp_path):
     """A bag recorded by a hand-started recorder (no controller_mode) is labelled by its folder."""
     from heli_ft_control.analysis.report import comparison, console_table
-    from heli_ft_control.bag.read import RunData
+    from heli_ft_control.records import RunResult
     t = np.arange(5) * 0.005
     pos = np.zeros((5, 3))
     runs = []
     for name, meta in (("ft", {"controller_mode": "ft", "label": "ft"}), ("by-hand", {})):
-        runs.append(RunData(path=tmp_path / name, meta=meta, control_period=0.005, mode=meta.get("controller_mode", ""),
-                            seed=0, t=t, step=np.arange(5), position=pos + (name == "by-hand"), velocity=pos,
-                            euler=pos, omega=pos, reference=pos, status="finished"))
+        runs.append(RunResult(path=tmp_path / name, meta=meta, control_period=0.005, mode=meta.get("controller_mode", ""),
+                              seed=0, t=t, step=np.arange(5), position=pos + (name == "by-hand"), velocity=pos,
+                              euler=pos, omega=pos, reference=pos, status="finished"))
     text = console_table(comparison(runs))
     lines = text.splitlines()
     assert sum(ln.startswith("  FT ") for ln in lines) == len(METRICS)

@@ -86,7 +86,8 @@ def test_compiled_loop_equals_python_loop_bit_for_bit(repo, config, duration, se
     b = run(cfg, mode, record=True, path="python")
     for f in FIELDS:
         assert np.array_equal(getattr(a, f), getattr(b, f)), f
-    assert a.status == b.status and a.metrics == b.metrics
+    assert (a.status, a.status_reason, a.status_sim_time) == (b.status, b.status_reason, b.status_sim_time)
+    assert a.metrics == b.metrics
     if config == "paper_literal.yaml":
         assert a.diverged is not None and "beyond the guard" in a.diverged.reason
 

@@ -101,11 +101,10 @@ def test_bag_embeds_how_it_was_made(three_runs):
 @pytest.mark.parametrize("mode", ["ft_do", "ft", "bs"])
 def test_lockstep_metrics_equal_simulate(three_runs, mode):
     _, batch, cfg = three_runs
-    from heli_ft_control.analysis.report import run_metrics
     bag = read_run(batch / mode)
     sim = run(load_run_config(cfg), mode)
     assert np.array_equal(bag.t, sim.t)
-    got = run_metrics(bag)
+    got = bag.metrics                 # RunResult.metrics: the same code for the bag and the simulation
     for ax in AXES:
         for m in METRICS:
             assert got[ax][m] == pytest.approx(sim.metrics[ax][m], rel=1e-9, abs=1e-15), (ax, m)

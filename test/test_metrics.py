@@ -131,14 +131,18 @@ def test_evaluate_reports_the_study_metrics_of_a_bag(tmp_path, repo):
             w.write(topics.COMMAND, store.serialize_cdr(cm, "heli_msgs/msg/ActuatorCommand"), k * dt_ns)
     w.close()
 
-    got = next(iter(comparison([read_run(tmp_path / "bag")]).values()))["extended"]
+    bag = read_run(tmp_path / "bag")
+    assert type(bag) is type(res) and bag.switch_time == 6.0 and np.array_equal(bag.command, res.command)
+    assert bag.status == "unknown" and bag.diverged is None        # no /heli/status in this bag
+    got = next(iter(comparison([bag]).values()))["extended"]
     want = flat_metrics(run_metrics(res.t, res.position, res.reference, res.command, cfg.control_period, 6.0))
-    assert list(got) == metric_columns()
+    sim = res.extended_metrics()                                   # the same method on the simulated run
+    assert list(got) == metric_columns() and list(sim) == metric_columns()
     for col in metric_columns():
         a, b = got[col], want[col]
         if not isinstance(b, float):
-            assert a == b, col
+            assert a == b == sim[col], col
         elif math.isnan(b):
-            assert math.isnan(a), col
+            assert math.isnan(a) and math.isnan(sim[col]), col
         else:
-            assert a == pytest.approx(b, rel=1e-12, abs=1e-15), col
+            assert a == pytest.approx(b, rel=1e-12, abs=1e-15) and sim[col] == b, col

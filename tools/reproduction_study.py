@@ -34,7 +34,7 @@ def routh_limit() -> float:
 def _job(task):
     name, cfg, mode = task
     r = run(cfg, mode, record=False)
-    return name, mode, r.metrics, r.status
+    return name, mode, r.metrics, r.ending
 
 
 def main() -> None:

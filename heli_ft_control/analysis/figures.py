@@ -1,4 +1,4 @@
-"""The paper's figures (Figs. 3-8) and the observer figure, drawn from run bags (matplotlib, Agg)."""
+"""The paper's figures (Figs. 3-8) and the observer figure, drawn from runs read from bags (matplotlib, Agg)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -12,17 +12,17 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from heli_ft_control import topics  # noqa: E402
-from heli_ft_control.bag.read import RunData  # noqa: E402
 from heli_ft_control.metrics import CONTROLLER_LABELS  # noqa: E402
+from heli_ft_control.records import RunResult  # noqa: E402
 
 COLORS = {"ft_do": "tab:red", "ft": "tab:blue", "bs": "tab:green"}
 
 
-def _label(run: RunData) -> str:
-    return CONTROLLER_LABELS.get(run.mode, run.path.name)
+def _label(run: RunResult) -> str:
+    return CONTROLLER_LABELS.get(run.mode, run.path.name if run.path is not None else run.mode)
 
 
-def _color(run: RunData, i: int):
+def _color(run: RunResult, i: int):
     return COLORS.get(run.mode, f"C{i + 3}")
 
 
@@ -63,7 +63,7 @@ FIGURES = ("fig3_wind", "fig4_position", "fig5_velocity", "fig6_attitude", "fig7
            "fig9_disturbance")
 
 
-def draw_all(runs: list[RunData], out: Path, only: set[str] | None = None) -> list[Path]:
+def draw_all(runs: list[RunResult], out: Path, only: set[str] | None = None) -> list[Path]:
     """Draw the figures (``only``: a subset of FIGURES) as PNG and SVG into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     want = set(FIGURES) if only is None else set(only)

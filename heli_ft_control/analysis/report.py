@@ -1,4 +1,4 @@
-"""Comparison tables from run bags (shared by ``sil`` and ``evaluate``)."""
+"""Comparison tables from runs (``RunResult``s read from bags; shared by ``sil`` and ``evaluate``)."""
 from __future__ import annotations
 
 import csv
@@ -6,47 +6,14 @@ import io
 import json
 from pathlib import Path
 
-import numpy as np
-
-from heli_ft_control.bag.read import RunData
-from heli_ft_control.metrics import AXES, CONTROLLER_LABELS, CONTROLLERS, METRIC_LABELS, METRICS, PAPER_TABLE2, format_table, ordering_holds, tracking_metrics
-from heli_ft_control.metrics import CHANNELS, control_effort, flat_metrics, run_metrics as extended_run_metrics
+from heli_ft_control.metrics import AXES, CONTROLLER_LABELS, CONTROLLERS, METRIC_LABELS, METRICS, PAPER_TABLE2, format_table, ordering_holds
+from heli_ft_control.metrics import CHANNELS, control_effort
+from heli_ft_control.records import RunResult
 
 
-def run_metrics(run: RunData) -> dict:
-    return tracking_metrics(run.t, run.position, run.reference)
-
-
-def switch_time_of(run: RunData) -> float:
-    """The reference switch time of the run's embedded parameter file (the default if absent or unreadable)."""
-    from heli_ft_control.control.reference import ReferenceConfig
-    default = ReferenceConfig().switch_time
-    try:
-        import yaml
-    except ImportError:   # evaluate works without PyYAML: the default then applies
-        return default
-    try:
-        doc = yaml.safe_load(run.meta.get("config_yaml", "")) or {}
-        value = ((doc.get("reference") or doc.get("/reference") or {}).get("ros__parameters") or {}).get("switch_time")
-        return float(value) if value is not None else default
-    except (yaml.YAMLError, AttributeError, TypeError, ValueError):
-        return default
-
-
-def extended_metrics(run: RunData) -> dict:
-    """The study's metric row of a bag (metrics.run_metrics: error norm, settling, effort, chattering)."""
-    cmd = run.series.get("/heli/actuator_cmd")
-    u = np.column_stack([cmd[f] for f in CHANNELS]) if cmd is not None else np.zeros((0, 4))
-    div = run.status == "diverged"
-    end = run.status_sim_time if np.isfinite(run.status_sim_time) else (float(run.t[-1]) if len(run.t) else 0.0)
-    return flat_metrics(extended_run_metrics(run.t, run.position, run.reference, u, run.control_period,
-                                             switch_time_of(run), end if div else None,
-                                             run.status_reason if div else ""))
-
-
-def run_label(run: RunData) -> str:
+def run_label(run: RunResult) -> str:
     """The built-in mode, else the run's label (sil --label; the recorder's controller_mode), else the folder."""
-    return run.mode or run.meta.get("label") or run.path.name
+    return run.mode or run.meta.get("label") or (run.path.name if run.path is not None else "run")
 
 
 def _labelled_rows(text: str, comp: dict, n_builtin: int) -> str:
@@ -67,27 +34,26 @@ def _labelled_rows(text: str, comp: dict, n_builtin: int) -> str:
     return "\n".join(out + lines[len(METRICS) * block:])
 
 
-def comparison(runs: list[RunData]) -> dict:
+def comparison(runs: list[RunResult]) -> dict:
     """{label: {...}} with metrics, status and counts per run."""
     out = {}
     for run in runs:
         label = run_label(run)
         if label in out:
-            label = f"{label} ({run.path.name})"
-        cmd = run.series.get("/heli/actuator_cmd")
+            label = f"{label} ({run.path.name if run.path is not None else run.seed})"
         diag = run.series.get("/heli/controller/diagnostics")
         effort = {}
-        if cmd is not None and len(cmd["t"]) > 1:
-            for f in CHANNELS:   # int u^2 dt of the held command, as in metrics.control_effort
-                effort[f] = control_effort(cmd[f], run.control_period)
+        if len(run.command) > 1:
+            for i, f in enumerate(CHANNELS):   # int u^2 dt of the held command, as in metrics.control_effort
+                effort[f] = control_effort(run.command[:, i], run.control_period)
         out[label] = {
             "path": str(run.path), "mode": run.mode, "seed": run.seed, "status": run.status,
-            "reason": run.status_reason, "end_time": float(run.t[-1]) if len(run.t) else 0.0,
-            "metrics": run_metrics(run), "control_effort": effort,
+            "reason": run.status_reason, "end_time": run.end_time,
+            "metrics": run.metrics, "control_effort": effort,
             "saturated_steps": int(diag["saturated"].sum()) if diag is not None else 0,
             "guard_trips": int(diag["guard_tripped"].sum()) if diag is not None else 0,
             "rejected_commands": run.rejected_commands, "late_commands": run.late_commands,
-            "messages": run.counts, "extended": extended_metrics(run),
+            "messages": run.counts, "extended": run.extended_metrics(),
             "recovered": bool(run.recovery),      # read from an unclosed bag (recorder killed)
         }
     return out

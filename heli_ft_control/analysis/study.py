@@ -38,8 +38,8 @@ from heli_ft_control import __version__
 from heli_ft_control.config import (COMMON, NODES, SCHEMA, SCHEMA_BY_NAME, Param, RunConfig, check_value,
                                     read_param_file, resolve, run_config_from_sections)
 from heli_ft_control.errors import ConfigError
-from heli_ft_control.metrics import (AXES, CHATTER_CUTOFF, CONTROLLERS, METRICS, SETTLE_BAND, flat_metrics,
-                                     metric_columns, run_metrics)
+from heli_ft_control.metrics import AXES, CHATTER_CUTOFF, CONTROLLERS, METRICS, SETTLE_BAND, metric_columns
+from heli_ft_control.records import RunResult
 
 SPEC_KEYS = ("name", "base", "duration", "controllers", "seeds", "sweep", "metrics", "statistics")
 SWEEP_KEYS = ("grid", "points")
@@ -385,16 +385,11 @@ def _execute(point: Point) -> dict:
     return row
 
 
-def point_metrics(point: Point, res) -> dict:
-    """The tidy row of a finished run result (closed_loop.RunResult or anything with the same fields)."""
-    cfg = point.cfg
-    d = res.diverged
-    m = run_metrics(res.t, res.position, res.reference, res.command, cfg.control_period, cfg.reference.switch_time,
-                    None if d is None else d.time, "" if d is None else d.reason,
-                    point.settle_band, point.chatter_cutoff)
+def point_metrics(point: Point, res: RunResult) -> dict:
+    """The tidy row of a finished run (``RunResult.extended_metrics`` with the point's band and cutoff)."""
     row = dict(point.ident)
-    row["end_time"] = float(res.t[-1]) if len(res.t) else 0.0
-    row.update(flat_metrics(m))
+    row["end_time"] = res.end_time
+    row.update(res.extended_metrics(point.settle_band, point.chatter_cutoff))
     return row
 
 

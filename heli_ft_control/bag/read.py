@@ -1,21 +1,21 @@
-"""Read a recorder bag (a rosbag2 MCAP run folder, or the .mcap itself) into arrays. No ROS.
+"""Read a recorder bag (a rosbag2 MCAP run folder, or the .mcap itself) into a ``RunResult``. No ROS.
 
 Uses rosbags' AnyReader; the message types come from the bag's own ros2msg schemas, so a
 bag is readable without the heli_msgs package installed. A bag that was never closed (its
 recorder was killed: no summary, no metadata.yaml, maybe a torn last chunk) is read by
 streaming its complete records instead (bag/recover.py); the run is then marked
-``incomplete`` and ``RunData.recovery`` says how much was recovered.
+``incomplete`` and ``RunResult.recovery`` says how much was recovered.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 
 from heli_ft_control import topics
 from heli_ft_control.errors import BagError
+from heli_ft_control.metrics import CHANNELS
+from heli_ft_control.records import RunResult
 from heli_ft_control.stamps import period_ns, step_of_ns
 
 # the last /heli/status of a bag; a bag whose last report is RUNNING was cut short
@@ -23,32 +23,19 @@ RUN_STATES = {0: "incomplete", 1: "finished", 2: "diverged", 3: "failed"}
 REQUIRED = (topics.STATE, topics.REFERENCE)
 
 
-@dataclass
-class RunData:
-    path: Path
-    meta: dict[str, str]
-    control_period: float
-    mode: str
-    seed: int | None
-    t: NDArray[np.float64]                     # state times t_k [s]
-    step: NDArray[np.int64]
-    position: NDArray[np.float64]
-    velocity: NDArray[np.float64]
-    euler: NDArray[np.float64]
-    omega: NDArray[np.float64]
-    reference: NDArray[np.float64]             # P_d at the state times (NaN where missing)
-    series: dict[str, dict[str, NDArray]] = field(default_factory=dict)   # other topics, by field
-    counts: dict[str, int] = field(default_factory=dict)
-    status: str = "unknown"
-    status_reason: str = ""
-    status_sim_time: float = float("nan")
-    rejected_commands: int = 0
-    late_commands: int = 0
-    recovery: str = ""                         # set when the bag was not closed: what was recovered
-
-    @property
-    def diverged(self) -> bool:
-        return self.status == "diverged"
+def switch_time_of(meta: dict[str, str]) -> float | None:
+    """The reference switch time of the bag's embedded parameter file (None: absent or unreadable,
+    the default then applies)."""
+    try:
+        import yaml
+    except ImportError:   # evaluate works without PyYAML: the default then applies
+        return None
+    try:
+        doc = yaml.safe_load(meta.get("config_yaml", "")) or {}
+        value = ((doc.get("reference") or doc.get("/reference") or {}).get("ros__parameters") or {}).get("switch_time")
+        return float(value) if value is not None else None
+    except (yaml.YAMLError, AttributeError, TypeError, ValueError):
+        return None
 
 
 def _resolve(path: Path) -> Path:
@@ -93,7 +80,7 @@ def _vec(msgs, name):
     return np.array([m[name] for m in msgs], dtype=float) if msgs else np.zeros((0, 3))
 
 
-def read_run(path: str | Path, control_period: float | None = None, topics_wanted=None) -> RunData:
+def read_run(path: str | Path, control_period: float | None = None, topics_wanted=None) -> RunResult:
     """Load one run. Raises BagError saying what is missing when the bag is not a run bag."""
     from heli_ft_control.bag.recover import is_unclosed
 
@@ -169,7 +156,7 @@ def _read_closed(path: Path, wanted: list[str]):
 
 
 def _build_run(path: Path, meta_all: dict, msgs: dict[str, list], counts: dict[str, int],
-               control_period: float | None, recovery: str) -> RunData:
+               control_period: float | None, recovery: str) -> RunResult:
     meta = meta_all.get("heli_ft_control", {})
     if not recovery and "recovered_from" in meta:
         recovery = f"{path}: recovered by bag-recover from the unclosed bag {meta['recovered_from']}"
@@ -188,11 +175,11 @@ def _build_run(path: Path, meta_all: dict, msgs: dict[str, list], counts: dict[s
     t = step * dt
     ref_by_k = {step_of_ns(m["header"], dt_ns): m["position"] for m in msgs.get(topics.REFERENCE, [])}
     reference = np.array([ref_by_k.get(int(k), (np.nan,) * 3) for k in step], dtype=float)
-    run = RunData(path=path, meta=meta, control_period=dt, mode=meta.get("controller_mode", ""),
-                  seed=int(meta["seed"]) if meta.get("seed", "").isdigit() else None,
-                  t=t, step=step, position=_vec(states, "position"), velocity=_vec(states, "velocity"),
-                  euler=_vec(states, "euler"), omega=_vec(states, "angular_velocity"), reference=reference,
-                  counts=counts)
+    run = RunResult(path=path, meta=meta, control_period=dt, mode=meta.get("controller_mode", ""),
+                    seed=int(meta["seed"]) if meta.get("seed", "").isdigit() else None,
+                    t=t, step=step, position=_vec(states, "position"), velocity=_vec(states, "velocity"),
+                    euler=_vec(states, "euler"), omega=_vec(states, "angular_velocity"), reference=reference,
+                    switch_time=switch_time_of(meta), counts=counts)
     for topic, fields in ((topics.ESTIMATE, ("force", "force_rate", "force_accel", "moment", "moment_rate", "moment_accel")),
                           (topics.TRUTH, ("force", "force_rate", "force_accel", "moment", "moment_rate", "moment_accel", "wind")),
                           (topics.COMMAND, ("collective", "longitudinal", "lateral", "pedal")),
@@ -204,6 +191,9 @@ def _build_run(path: Path, meta_all: dict, msgs: dict[str, list], counts: dict[s
         for f in fields:
             d[f] = np.array([m[f] for m in ms], dtype=float)
         run.series[topic] = d
+    cmd = run.series.get(topics.COMMAND)
+    if cmd is not None:
+        run.command = np.column_stack([cmd[f] for f in CHANNELS])
     if msgs.get(topics.STATUS):
         last = msgs[topics.STATUS][-1]
         run.status = RUN_STATES.get(int(last["state"]), "unknown")

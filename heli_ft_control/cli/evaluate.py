@@ -17,14 +17,15 @@ from pathlib import Path
 import numpy as np
 
 from heli_ft_control import topics
-from heli_ft_control.bag.read import RunData, read_run
+from heli_ft_control.bag.read import read_run
 from heli_ft_control.errors import BagError
 from heli_ft_control.analysis.report import comparison, console_table, extended_table, write_tables
+from heli_ft_control.records import RunResult
 
 CHANNELS = ("dF_x", "dF_y", "dF_z", "dM_x", "dM_y", "dM_z")
 
 
-def observer_accuracy(run: RunData, band_force: float, band_moment: float) -> dict | None:
+def observer_accuracy(run: RunResult, band_force: float, band_moment: float) -> dict | None:
     """RMS estimate error per channel and the time after which the error stays within the band."""
     est, tru = run.series.get(topics.ESTIMATE), run.series.get(topics.TRUTH)
     if est is None or tru is None:

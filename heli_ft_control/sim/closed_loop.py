@@ -22,7 +22,6 @@ from heli_ft_control.control.controllers import TrackingLaw, guard_message
 from heli_ft_control.control.observer import DisturbanceObserver
 from heli_ft_control.control.plugins import load_controller, load_observer
 from heli_ft_control.control.reference import Reference
-from heli_ft_control.metrics import tracking_metrics
 from heli_ft_control.records import RunResult, VehicleState
 from heli_ft_control.sim import kernel
 
@@ -51,7 +50,7 @@ class Components:
 
 def run(cfg: RunConfig, mode: str | None = None, record: bool = True, path: str = "auto",
         observer: str = "hosmdo") -> RunResult:
-    """One closed-loop run; stops early (result.diverged set) when a guard fires.
+    """One closed-loop run; stops early (status "diverged", ``result.diverged`` set) when a guard fires.
 
     ``mode``: a registered controller name or "pkg.module:Class" (default: the config's).
     ``path``: "auto" (compiled for built-in laws), "compiled" or "python"."""
@@ -66,12 +65,16 @@ def run(cfg: RunConfig, mode: str | None = None, record: bool = True, path: str 
 
 
 def _result(c: Components, rows: dict, diverged: Diverged | None) -> RunResult:
-    res = RunResult(mode=c.cfg.controller.mode, seed=c.cfg.seed, t=rows["t"], position=rows["P"],
-                    reference=rows["Pd"], velocity=rows["V"], euler=rows["E"], omega=rows["W"], command=rows["U"],
-                    estimate_force=rows["zF"], truth_force=rows["dF"], estimate_moment=rows["zM"],
-                    truth_moment=rows["dM"], diverged=diverged)
-    res.metrics = tracking_metrics(res.t, res.position, res.reference)
-    return res
+    cfg = c.cfg
+    t = rows["t"]
+    end = (("diverged", diverged.reason, float(diverged.time)) if diverged is not None
+           else ("finished", "", float(t[-1]) if len(t) else 0.0))
+    return RunResult(mode=cfg.controller.mode, seed=cfg.seed, control_period=cfg.control_period, t=t,
+                     step=np.arange(len(t), dtype=np.int64), position=rows["P"], reference=rows["Pd"],
+                     velocity=rows["V"], euler=rows["E"], omega=rows["W"], command=rows["U"],
+                     switch_time=cfg.reference.switch_time, status=end[0], status_reason=end[1],
+                     status_sim_time=end[2], estimate_force=rows["zF"], truth_force=rows["dF"],
+                     estimate_moment=rows["zM"], truth_moment=rows["dM"])
 
 
 _WIDTH = {"t": 0, "P": 3, "Pd": 3, "V": 3, "E": 3, "W": 3, "U": 4, "zF": 3, "dF": 3, "zM": 3, "dM": 3}

@@ -211,31 +211,41 @@ def test_truth_moment_includes_the_servo_lag_mismatch():
 
 # ---------------------------------------------------------------- HOSMDO
 def test_hosmdo_converges_in_finite_time_to_d_and_its_derivatives():
-    d = lambda t: np.array([np.sin(t) + 0.5 * np.cos(2 * t), 2.0 + 0.3 * np.sin(1.5 * t)])  # noqa: E731
-    dd = lambda t: np.array([np.cos(t) - np.sin(2 * t), 0.45 * np.cos(1.5 * t)])  # noqa: E731
-    ddd = lambda t: np.array([-np.sin(t) - 2 * np.cos(2 * t), -0.675 * np.sin(1.5 * t)])  # noqa: E731
-    f = lambda t: np.array([np.cos(0.5 * t), -1.0])  # noqa: E731   known part
+    def d(t):
+        return np.stack([np.sin(t) + 0.5 * np.cos(2 * t), 2.0 + 0.3 * np.sin(1.5 * t)], axis=-1)
+
+    def dd(t):
+        return np.stack([np.cos(t) - np.sin(2 * t), 0.45 * np.cos(1.5 * t)], axis=-1)
+
+    def ddd(t):
+        return np.stack([-np.sin(t) - 2 * np.cos(2 * t), -0.675 * np.sin(1.5 * t)], axis=-1)
+
+    def f(t):                                   # known part
+        return np.stack([np.cos(0.5 * t), np.full_like(t, -1.0)], axis=-1)
+
     L = np.array([10.0, 10.0])      # |d'''| <= 1 + 4 = 5 and 1.0125
     gains = hosmdo_gains(L)
     z = np.zeros((4, 2))
     dt, T = 1e-4, 6.0
+    n = int(T / dt)
+    t = np.arange(n) * dt
+    tm, tn = t + dt / 2, t + dt
+    known = f(t)
+    # exact integration of x' = f + d over [t, t + dt] (midpoint, fine at this dt)
+    increment = dt * (f(tm) + d(tm))
     x = np.array([0.3, -0.2])
     z[0] = x
-    errs = []
-    for k in range(int(T / dt)):
-        t = k * dt
-        hosmdo_step(z, gains, x, f(t), dt)
-        # exact integration of x' = f + d over [t, t + dt] (midpoint, fine at this dt)
-        tm = t + dt / 2
-        x = x + dt * (f(tm) + d(tm))
-        tn = t + dt
-        errs.append((tn, np.abs(z[1] - d(tn)), np.abs(z[2] - dd(tn)), np.abs(z[3] - ddd(tn))))
-    late = [e for e in errs if e[0] > 3.0]
-    assert max(e[1].max() for e in late) < 1e-3
-    assert max(e[2].max() for e in late) < 5e-3
-    assert max(e[3].max() for e in late) < 5e-2
-    early = [e for e in errs if e[0] < 0.05]
-    assert max(e[1].max() for e in early) > 0.1      # it did have something to converge from
+    est = np.zeros((n, 3, 2))                   # z1, z2, z3 after the step to tn
+    for k in range(n):
+        hosmdo_step(z, gains, x, known[k], dt)
+        x = x + increment[k]
+        est[k] = z[1:]
+    err = [np.abs(est[:, 0] - d(tn)), np.abs(est[:, 1] - dd(tn)), np.abs(est[:, 2] - ddd(tn))]
+    late, early = tn > 3.0, tn < 0.05
+    assert err[0][late].max() < 1e-3
+    assert err[1][late].max() < 5e-3
+    assert err[2][late].max() < 5e-2
+    assert err[0][early].max() > 0.1      # it did have something to converge from
 
 
 # ---------------------------------------------------------------- control laws

@@ -18,6 +18,8 @@ from heli_ft_control.config import load_run_config
 from heli_ft_control.analysis.figures import FIGURES
 from heli_ft_control.metrics import AXES, METRICS
 from heli_ft_control.bag.msgdefs import full_msgdef
+from heli_ft_control.cli.evaluate import main as evaluate_main
+from inprocess import run_main
 
 
 def _typestore():
@@ -56,8 +58,7 @@ def test_synthetic_run_with_known_errors_gives_known_metrics(tmp_path):
         w.write(topics.STATE, store.serialize_cdr(st, "heli_msgs/msg/HeliState"), k * 10_000_000)
         w.write(topics.REFERENCE, store.serialize_cdr(rf, "heli_msgs/msg/TrajectoryReference"), k * 10_000_000)
     w.close()
-    res = subprocess.run([exe("evaluate"), str(tmp_path / "synthetic"), "--out", str(tmp_path / "ev"), "--no-figures"],
-                         capture_output=True, text=True, timeout=120)
+    res = run_main(evaluate_main, [str(tmp_path / "synthetic"), "--out", str(tmp_path / "ev"), "--no-figures"])
     assert res.returncode == 0, res.stderr
     m = json.loads((tmp_path / "ev" / "table.json").read_text())["ft"]["metrics"]
     assert m["x"]["mean_abs"] == pytest.approx(0.1) and m["x"]["rms"] == pytest.approx(0.1)
@@ -118,7 +119,8 @@ def test_evaluate_needs_only_rosbags_numpy_and_matplotlib(sil_bag):
     assert (tmp / "plain" / "fig4_position.png").stat().st_size > 2000
 
 
-def test_evaluate_explains_a_foreign_or_truncated_bag(tmp_path):
+def _foreign_bag(tmp_path: Path) -> Path:
+    """A closed MCAP bag of std_msgs/String on /chatter: readable, but not a run bag."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
     store = get_typestore(Stores.ROS2_JAZZY)
@@ -128,19 +130,32 @@ def test_evaluate_explains_a_foreign_or_truncated_bag(tmp_path):
         conn = w.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
         for i in range(5):
             w.write(conn, i * 1000, store.serialize_cdr(String(data=f"hi {i}"), "std_msgs/msg/String"))
-    res = subprocess.run([exe("evaluate"), str(foreign), "--no-figures"], capture_output=True, text=True, timeout=60)
+    return foreign
+
+
+def test_evaluate_explains_a_foreign_or_truncated_bag(tmp_path):
+    foreign = _foreign_bag(tmp_path)
+    res = run_main(evaluate_main, [str(foreign), "--no-figures"])
     assert res.returncode == 2
     assert "not a heli_ft_control run bag" in res.stderr and "/heli/state" in res.stderr
-    assert "Traceback" not in res.stderr
 
     src = next(foreign.glob("*.mcap")).read_bytes()
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(src[: len(src) // 3])
-    res = subprocess.run([exe("evaluate"), str(cut), "--no-figures"], capture_output=True, text=True, timeout=60)
-    assert res.returncode == 2 and "Traceback" not in res.stderr
+    res = run_main(evaluate_main, [str(cut), "--no-figures"])
+    assert res.returncode == 2
     assert "cannot read the bag" in res.stderr or "not a heli_ft_control run bag" in res.stderr
-    res = subprocess.run([exe("evaluate"), str(tmp_path / "nothing-here")], capture_output=True, text=True, timeout=60)
+    res = run_main(evaluate_main, [str(tmp_path / "nothing-here")])
     assert res.returncode == 2 and "no such bag" in res.stderr
+
+
+@pytest.mark.slow
+def test_the_evaluate_executable_exits_2_without_a_traceback_on_a_foreign_bag(tmp_path):
+    """The installed executable as a process (the test above calls its main in this process)."""
+    res = subprocess.run([exe("evaluate"), str(_foreign_bag(tmp_path)), "--no-figures"], capture_output=True,
+                         text=True, timeout=60)
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert "not a heli_ft_control run bag" in res.stderr and "/heli/state" in res.stderr
 
 
 def test_replay_delivers_selected_topics_in_order_with_clock(sil_bag, graph_env):

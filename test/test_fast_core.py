@@ -15,9 +15,11 @@ import pytest
 from heli_ft_control.config import load_run_config
 from heli_ft_control.control.plugins import CONTROLLERS, load_controller, load_observer
 from heli_ft_control.errors import ConfigError
+from heli_ft_control.cli.simulate import main as simulate_main
 from heli_ft_control.metrics import AXES, METRICS
 from heli_ft_control.sim import campaign
 from heli_ft_control.sim.closed_loop import run
+from inprocess import run_main
 
 HERE = Path(__file__).resolve().parent
 FIELDS = ("t", "position", "reference", "velocity", "euler", "omega", "command", "estimate_force", "truth_force",
@@ -43,6 +45,7 @@ def test_every_kernel_is_compiled_and_cached():
     assert list(jit.CACHE_DIR.rglob("*closed_loop*.nbi")), "closed_loop is not in the kernel cache"
 
 
+@pytest.mark.slow                  # a fresh interpreter: what a node process imports on its first kernel call
 def test_loading_a_kernel_does_not_import_scipy_and_blas_still_works():
     """A node's first kernel call skips numba's BLAS probe (scipy.linalg); np.dot still compiles."""
     code = (
@@ -58,13 +61,16 @@ def test_loading_a_kernel_does_not_import_scipy_and_blas_still_works():
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr[-2000:]
 
 
-def test_metrics_equal_the_previous_implementation(repo):
-    """Seeds 0-19, every controller, every Table 2 metric against commit 87b675a's values
-    (test/data/reference_metrics.json, written by tools/make_reference_metrics.py)."""
-    ref = json.loads((HERE / "data" / "reference_metrics.json").read_text())
-    cfg = load_run_config(repo / ref["config"])
+REFERENCE = json.loads((HERE / "data" / "reference_metrics.json").read_text())
+FIRST_SEEDS = 4         # seeds 0-3 in the core run; the others under the slow marker
+
+
+def _worst_relative_change(repo, keys) -> float:
+    """Every Table 2 metric of the runs ``keys`` ("seed/mode") against the stored values; the largest change."""
+    cfg = load_run_config(repo / REFERENCE["config"])
     worst = 0.0
-    for key, old in ref["runs"].items():
+    for key in keys:
+        old = REFERENCE["runs"][key]
         seed, mode = key.split("/")
         res = run(cfg.with_seed(int(seed)), mode, record=False)
         assert (res.diverged is None) == (old["diverged"] is None) and len(res.t) == old["steps"], key
@@ -74,7 +80,23 @@ def test_metrics_equal_the_previous_implementation(repo):
                 rel = abs(a - b) / abs(a)
                 worst = max(worst, rel)
                 assert rel <= 1e-9, (key, ax, m, a, b)
-    assert len(ref["runs"]) == 60 and worst > 0.0      # compared, and not trivially the same arithmetic
+    return worst
+
+
+def test_metrics_equal_the_previous_implementation(repo):
+    """Seeds 0-3, every controller, every Table 2 metric against commit 87b675a's values
+    (test/data/reference_metrics.json, written by tools/make_reference_metrics.py)."""
+    keys = [k for k in REFERENCE["runs"] if int(k.split("/")[0]) < FIRST_SEEDS]
+    assert len(REFERENCE["runs"]) == 60 and len(keys) == 3 * FIRST_SEEDS
+    assert _worst_relative_change(repo, keys) > 0.0      # compared, and not trivially the same arithmetic
+
+
+@pytest.mark.slow
+def test_metrics_equal_the_previous_implementation_on_the_other_stored_seeds(repo):
+    """The same for the other stored seeds (4-19): with the test above, all 60 stored runs."""
+    keys = [k for k in REFERENCE["runs"] if int(k.split("/")[0]) >= FIRST_SEEDS]
+    assert len(keys) == 60 - 3 * FIRST_SEEDS
+    _worst_relative_change(repo, keys)
 
 
 @pytest.mark.parametrize("config, duration, seed", [("scenario.yaml", 8.0, 4), ("paper_literal.yaml", 9.0, 0)])
@@ -115,15 +137,15 @@ def test_a_python_plugin_runs_in_the_python_loop_and_equals_the_builtin(repo):
         sys.path.remove(str(HERE))
 
 
-def test_simulate_takes_a_plugin_class(repo):
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE), str(repo), os.environ.get("PYTHONPATH", "")]))
-    res = subprocess.run([sys.executable, "-m", "heli_ft_control.cli.simulate", "--controller",
-                          "plugin_example:WrappedFt", "--duration", "2", "--seed", "1"],
-                         env=env, capture_output=True, text=True, timeout=300)
+def test_simulate_takes_a_plugin_class():
+    sys.path.insert(0, str(HERE))
+    try:
+        res = run_main(simulate_main, ["--controller", "plugin_example:WrappedFt", "--duration", "2", "--seed", "1"])
+        bad = run_main(simulate_main, ["--controller", "nope"])
+    finally:
+        sys.path.remove(str(HERE))
     assert res.returncode == 0, res.stderr
     assert "plugin_example:WrappedFt (X Y Z): mean |e| [m]" in res.stdout
-    bad = subprocess.run([sys.executable, "-m", "heli_ft_control.cli.simulate", "--controller", "nope"],
-                         env=env, capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "'nope'" in bad.stderr and "pkg.module:Class" in bad.stderr
 
 
@@ -166,10 +188,8 @@ def test_campaign_returns_metrics_and_divergence_without_trajectories(repo):
 
 def test_simulate_seeds_with_jobs_writes_every_run_and_shows_progress_when_asked(repo, tmp_path):
     out = tmp_path / "mc.json"
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(repo), os.environ.get("PYTHONPATH", "")]))
-    res = subprocess.run([sys.executable, "-m", "heli_ft_control.cli.simulate", "--controller", "all", "--seeds", "2:5",
-                          "--jobs", "2", "--duration", "1", "--json", str(out), "--progress", "always"],
-                         env=env, capture_output=True, text=True, timeout=300)
+    res = run_main(simulate_main, ["--controller", "all", "--seeds", "2:5", "--jobs", "2", "--duration", "1",
+                                   "--json", str(out), "--progress", "always"])
     assert res.returncode == 0, res.stderr
     assert "9/9" in res.stderr and "runs" in res.stderr            # the progress bar, on stderr
     assert "over 3 seeds where no controller diverged" in res.stdout
@@ -178,6 +198,20 @@ def test_simulate_seeds_with_jobs_writes_every_run_and_shows_progress_when_asked
     cfg = replace(load_run_config(repo / "config" / "scenario.yaml"), duration=1.0)
     for r in doc["runs"][:3]:
         assert r["metrics"] == run(cfg.with_seed(r["seed"]), r["controller"], record=False).metrics
-    quiet = subprocess.run([sys.executable, "-m", "heli_ft_control.cli.simulate", "--controller", "ft", "--seeds", "0:2",
-                            "--duration", "1"], env=env, capture_output=True, text=True, timeout=300)
+    quiet = run_main(simulate_main, ["--controller", "ft", "--seeds", "0:2", "--duration", "1"])
     assert quiet.returncode == 0 and "runs" not in quiet.stderr    # stderr is not a terminal: no bar
+
+
+@pytest.mark.slow
+def test_the_simulate_executable_runs_a_plugin_and_exits_2_on_a_bad_controller(repo):
+    """The tests above call simulate's main in this process; here it runs as its own process."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE), str(repo), os.environ.get("PYTHONPATH", "")]))
+    res = subprocess.run([sys.executable, "-m", "heli_ft_control.cli.simulate", "--controller",
+                          "plugin_example:WrappedFt", "--duration", "2", "--seed", "1"],
+                         env=env, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert "plugin_example:WrappedFt (X Y Z): mean |e| [m]" in res.stdout
+    bad = subprocess.run([sys.executable, "-m", "heli_ft_control.cli.simulate", "--controller", "nope"],
+                         env=env, capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and "'nope'" in bad.stderr and "pkg.module:Class" in bad.stderr
+    assert "Traceback" not in bad.stderr

@@ -16,9 +16,11 @@ from graph_util import exe, node_pids, short_config, start_sil
 from heli_ft_control import topics
 from heli_ft_control.bag.read import read_run
 from heli_ft_control.bag.recover import is_unclosed, recover, scan
+from heli_ft_control.cli.bag_recover import main as bag_recover_main
 from heli_ft_control.config import load_run_config
 from heli_ft_control.errors import BagError
 from heli_ft_control.sim.closed_loop import run
+from inprocess import run_main
 
 CHUNK = 65536          # small chunks: several complete ones before the kill, one torn or unwritten
 
@@ -216,9 +218,9 @@ def test_unusable_input_gives_a_clear_error(tmp_path):
     junk.write_bytes(b"not an mcap file at all")
     with pytest.raises(BagError, match="not an MCAP file"):
         read_run(junk)
-    res = subprocess.run([exe("bag-recover"), str(junk)], capture_output=True, text=True, timeout=60)
+    res = run_main(bag_recover_main, [str(junk)])          # the executable's main, in this process
     assert res.returncode == 2 and "not an MCAP file" in res.stderr
-    res = subprocess.run([exe("bag-recover"), str(tmp_path / "nope")], capture_output=True, text=True, timeout=60)
+    res = run_main(bag_recover_main, [str(tmp_path / "nope")])
     assert res.returncode == 2 and "no such bag" in res.stderr
     f = _unclosed_bag(tmp_path)
     shutil.copy(f, tmp_path / "copy.mcap")
@@ -227,6 +229,7 @@ def test_unusable_input_gives_a_clear_error(tmp_path):
 
 
 # ---------------------------------------------------------------- nothing left behind
+@pytest.mark.graph                      # three sil runs of the real graph
 def test_short_soak_leaves_no_process_lease_or_shared_memory(tmp_path, repo):
     """tools/soak_graph.py in short: a normal run, a Ctrl-C and a killed controller."""
     import sys

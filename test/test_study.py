@@ -1,6 +1,8 @@
 """``study``: sweeps x seeds x controllers, the tidy table, resume after a real kill, the Dask path.
 
-No ROS graph: everything here is the in-process closed loop (marked ``study``)."""
+No ROS graph: everything here is the in-process closed loop (marked ``study``). The tests
+that start processes of their own (a study killed and resumed, a Dask cluster, the
+``study`` executable) are also marked ``slow``."""
 from __future__ import annotations
 
 import math
@@ -21,6 +23,7 @@ from heli_ft_control.config import load_run_config, read_param_file, write_param
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.metrics import AXES, METRICS, flat_metrics, metric_columns, run_metrics
 from heli_ft_control.sim.closed_loop import run
+from inprocess import run_main
 
 pytestmark = pytest.mark.study
 
@@ -49,9 +52,12 @@ def write_spec(folder: Path, repo: Path, **changes) -> Path:
     return path
 
 
+def study_args(spec: Path, out: Path, *extra: str) -> list[str]:
+    return [str(spec), "--out", str(out), "--progress", "never", "--no-figures", *extra]
+
+
 def study_cmd(spec: Path, out: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "heli_ft_control.cli.study", str(spec), "--out", str(out), "--progress", "never",
-            "--no-figures", *extra]
+    return [sys.executable, "-m", "heli_ft_control.cli.study", *study_args(spec, out, *extra)]
 
 
 @pytest.fixture(scope="module")
@@ -160,6 +166,7 @@ def _wait_for_runs(out: Path, proc: subprocess.Popen, n: int) -> int:
     raise AssertionError(f"the study ended (exit {proc.returncode}) before {n} runs were on disk")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, jobs", [(signal.SIGKILL, "1"), (signal.SIGINT, "2")])
 def test_killed_study_resumes_to_the_uninterrupted_table(baseline, tmp_path, sig, jobs):
     spec, ref = baseline
@@ -188,6 +195,7 @@ def test_killed_study_resumes_to_the_uninterrupted_table(baseline, tmp_path, sig
     assert (out / "runs.csv").read_text() == (ref / "runs.csv").read_text()
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_local_results(baseline, tmp_path):
     from dask.distributed import LocalCluster
     spec, ref = baseline
@@ -229,8 +237,19 @@ def test_bad_spec_fails_before_any_run_naming_the_key(tmp_path, repo, change, me
         load_spec(spec)
     assert message in str(exc.value)
     out = tmp_path / "out"
-    res = subprocess.run(study_cmd(spec, out), capture_output=True, text=True, timeout=120)
+    res = run_main(study_main, study_args(spec, out))          # the tool's main, in this process
     assert res.returncode == 2 and message in res.stderr, res.stderr
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_the_study_executable_exits_2_on_a_bad_spec(tmp_path, repo):
+    """The same as a process: exit status 2, the key named on stderr, no traceback, nothing written."""
+    change, message = BAD[3]
+    spec = write_spec(tmp_path, repo, **change)
+    out = tmp_path / "out"
+    res = subprocess.run(study_cmd(spec, out), capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr, res.stderr
     assert not out.exists()
 
 

@@ -39,3 +39,6 @@ RECORDED = {
 
 # topics a controller may leave out (docs/CONTRACT.md): the recorder does not wait for them
 OPTIONAL = (GUARD, DIAGNOSTICS)
+
+# topics with exactly one message per lockstep step t_0 .. t_N in a finished run
+PER_STEP = (CLOCK, STATE, REFERENCE, ESTIMATE, TRUTH, COMMAND, DIAGNOSTICS)

@@ -333,3 +333,15 @@ def test_guard_ends_run_instead_of_nan():
     with pytest.raises(Diverged) as info:
         ctrl.compute(1.5, st, Reference().sample(1.5), None)
     assert info.value.time == 1.5 and "roll 87.0 deg" in info.value.reason
+
+
+def test_sil_calls_a_finished_run_with_a_short_bag_incomplete():
+    """sil exits 1 when a finished run's bag misses per-step messages (the recorder's log says which)."""
+    from heli_ft_control import topics
+    from heli_ft_control.cli.sil import missing_steps
+    full = {t: 401 for t in topics.PER_STEP}
+    assert missing_steps(full, 401) == ""
+    assert missing_steps({t: n for t, n in full.items() if t != topics.DIAGNOSTICS}, 401) == ""   # optional
+    short = dict(full, **{topics.STATE: 73})
+    assert missing_steps(short, 401) == f"{topics.STATE} 73 of 401"
+    assert topics.COMMAND in missing_steps({t: n for t, n in full.items() if t != topics.COMMAND}, 401)

@@ -34,6 +34,7 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
+from heli_ft_control import topics
 from heli_ft_control.bag.read import read_run
 from heli_ft_control.config import (COMMON, default_config_path, load_run_config, read_param_file, resolve,
                                     write_param_file)
@@ -250,6 +251,17 @@ def check_foxglove(args) -> None:
         s.close()
 
 
+def missing_steps(counts: dict[str, int], n: int) -> str:
+    """'' if a finished run's bag holds all ``n`` messages of every per-step topic, else which
+    fall short (a controller's diagnostics may be absent altogether: docs/CONTRACT.md)."""
+    short = []
+    for t in topics.PER_STEP:
+        got = counts.get(t, 0)
+        if got != n and not (t in topics.OPTIONAL and got == 0):
+            short.append(f"{t} {got} of {n}")
+    return ", ".join(short)
+
+
 def plant_peers(args, params: Path) -> None:
     """The plant also waits for the launcher's status watcher (ros/graph.py StatusWatcher) and,
     with --foxglove, for the bridge (so the view sees every step)."""
@@ -321,10 +333,18 @@ def _main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: interrupted.append(True))
     outcomes: list[RunOutcome] = []
     recovered: dict[str, Path | None] = {}
+    expected: dict[str, int] = {}           # label -> messages per per-step topic of a finished run
+    previous_lease = None
     try:
         for label, mode, ext in plan:
             user_domain = os.environ.get("ROS_DOMAIN_ID")
+            # a fresh domain for every run: the previous run's lease is released only after
+            # this one is taken, so consecutive runs never share a domain (and so no Fast DDS
+            # state of the last run's participants, e.g. in shared-memory ports, can reach them)
             lease = None if user_domain else lease_domain()
+            if previous_lease is not None:
+                previous_lease.release()
+                previous_lease = None
             domain = int(user_domain) if user_domain else lease.domain_id
             try:
                 env = graph_environment(domain)
@@ -336,7 +356,9 @@ def _main(argv: list[str] | None = None) -> int:
                 if ext is not None:
                     print(f"sil: {label}: external {ext.role}: {ext.command} (log {logs / (ext.role + '.log')}; "
                           f"HELI_PARAMS_FILE={params})", flush=True)
-                progress = Progress(args.progress, label, load_run_config(params).duration)
+                run_cfg = load_run_config(params)
+                expected[label] = int(round(run_cfg.duration / run_cfg.control_period)) + 1
+                progress = Progress(args.progress, label, run_cfg.duration)
                 if args.foxglove is not None:
                     print(f"sil: {label}: live view on ws://{args.foxglove_host}:{args.foxglove} "
                           "(Foxglove: Open connection; layout foxglove/heli_ft_control.json)", flush=True)
@@ -347,8 +369,7 @@ def _main(argv: list[str] | None = None) -> int:
                 finally:
                     progress.close()
             finally:
-                if lease is not None:
-                    lease.release()
+                previous_lease = lease
             outcomes.append(oc)
             rtf = f", {oc.sim / oc.wall:.2f}x real time" if oc.wall > 0 and oc.sim > 0 else ""
             print(f"sil: {label}: {oc.message} ({oc.sim:.2f} s simulated in {oc.wall:.2f} s wall{rtf})", flush=True)
@@ -363,12 +384,19 @@ def _main(argv: list[str] | None = None) -> int:
             if interrupted:
                 break
     finally:
+        if previous_lease is not None:
+            previous_lease.release()
         signal.signal(signal.SIGINT, previous)
 
     runs, bag_errors = [], []
     for oc in outcomes:
         try:
             runs.append(read_run(recovered.get(oc.mode) or oc.folder))
+            if oc.status == "finished":
+                short = missing_steps(runs[-1].counts, expected.get(oc.mode, 0))
+                if short:
+                    bag_errors.append(f"{oc.mode}: the run finished but its bag is incomplete: {short} "
+                                      f"(see {oc.folder.parent / 'logs' / oc.mode / 'recorder.log'})")
         except BagError as exc:
             if oc.status == "failed" and oc.sim == 0:     # failed before the first step: nothing to compare
                 print(f"sil: {oc.mode}: the bag holds no steps (the run failed before the first one): {exc}",

@@ -30,9 +30,7 @@ from heli_ft_control.bag.msgdefs import full_msgdef, type_hash
 from heli_ft_control.ros.common import HeliNode, run_node
 from heli_ft_control.ros.qos import LATCHED_QOS, LOCKSTEP_QOS
 
-# topics with exactly one message per lockstep step t_0 .. t_N in a finished run
-STEP_TOPICS = (topics.CLOCK, topics.STATE, topics.REFERENCE, topics.ESTIMATE, topics.TRUTH, topics.COMMAND,
-               topics.DIAGNOSTICS)
+STEP_TOPICS = topics.PER_STEP
 
 RECORDER_CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
                                 reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)

@@ -344,4 +344,6 @@ def test_sil_calls_a_finished_run_with_a_short_bag_incomplete():
     assert missing_steps({t: n for t, n in full.items() if t != topics.DIAGNOSTICS}, 401) == ""   # optional
     short = dict(full, **{topics.STATE: 73})
     assert missing_steps(short, 401) == f"{topics.STATE} 73 of 401"
-    assert topics.COMMAND in missing_steps({t: n for t, n in full.items() if t != topics.COMMAND}, 401)
+    no_cmd = {t: n for t, n in full.items() if t != topics.COMMAND}
+    assert topics.COMMAND in missing_steps(no_cmd, 401)
+    assert missing_steps(no_cmd, 401, warned=(topics.COMMAND,)) == ""        # a VOLATILE offer, reported

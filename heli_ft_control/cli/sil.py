@@ -251,13 +251,15 @@ def check_foxglove(args) -> None:
         s.close()
 
 
-def missing_steps(counts: dict[str, int], n: int) -> str:
+def missing_steps(counts: dict[str, int], n: int, warned: tuple[str, ...] = ()) -> str:
     """'' if a finished run's bag holds all ``n`` messages of every per-step topic, else which
-    fall short (a controller's diagnostics may be absent altogether: docs/CONTRACT.md)."""
+    fall short. A topic may be absent altogether if it is optional (a controller's
+    diagnostics: docs/CONTRACT.md) or ``warned`` (an external node offered it with a QoS the
+    recorder cannot match, which sil has reported)."""
     short = []
     for t in topics.PER_STEP:
         got = counts.get(t, 0)
-        if got != n and not (t in topics.OPTIONAL and got == 0):
+        if got != n and not ((t in topics.OPTIONAL or t in warned) and got == 0):
             short.append(f"{t} {got} of {n}")
     return ", ".join(short)
 
@@ -393,7 +395,8 @@ def _main(argv: list[str] | None = None) -> int:
         try:
             runs.append(read_run(recovered.get(oc.mode) or oc.folder))
             if oc.status == "finished":
-                short = missing_steps(runs[-1].counts, expected.get(oc.mode, 0))
+                warned = tuple(t for t in topics.PER_STEP if any(t in w for w in oc.warnings))
+                short = missing_steps(runs[-1].counts, expected.get(oc.mode, 0), warned)
                 if short:
                     bag_errors.append(f"{oc.mode}: the run finished but its bag is incomplete: {short} "
                                       f"(see {oc.folder.parent / 'logs' / oc.mode / 'recorder.log'})")

@@ -58,7 +58,7 @@ run: $(BUILD_STAMP)
 	$(WS) evaluate bags/latest/ft_do bags/latest/ft bags/latest/bs --out bags/latest/evaluation
 
 test: $(BUILD_STAMP)
-	$(WS) python -m pytest test -q -p no:cacheprovider
+	$(WS) python -m pytest test -q -p no:cacheprovider --run-slow
 
 bench: $(BUILD_STAMP)
 	$(WS) for b in benchmarks/bench_*.py; do echo "== $$b"; python "$$b"; done

@@ -36,7 +36,16 @@ def repo() -> Path:
 GRAPH_FIXTURES = {"graph_env", "sil_bag", "three_runs", "killed"}
 
 
-def pytest_collection_modifyitems(config, items):  # noqa: ARG001 - pytest hook signature
+def pytest_addoption(parser):
+    parser.addoption("--run-slow", action="store_true", default=False,
+                     help="also run the tests marked slow (make test and CI do; setup.cfg says what they are)")
+
+
+def pytest_collection_modifyitems(config, items):
+    run_slow = config.getoption("--run-slow") or os.environ.get("HELI_RUN_SLOW") == "1"
+    skip_slow = pytest.mark.skip(reason="slow end-to-end process test: run with --run-slow (make test does)")
     for item in items:
         if GRAPH_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.graph)
+        if not run_slow and "slow" in item.keywords:
+            item.add_marker(skip_slow)

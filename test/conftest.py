@@ -30,9 +30,8 @@ def repo() -> Path:
 
 # Fixtures that start (or need) a real ROS 2 graph. A test that uses one of them, or any
 # test of a module that sets ``pytestmark = pytest.mark.graph``, is a "graph" test:
-# ``pytest -m "not graph"`` runs the core and analysis tests alone (and
-# ``-m "not graph and not slow"`` leaves out the tests that start extra processes too;
-# README, "Tests").
+# ``pytest -m "not graph"`` runs the core and analysis tests alone. Tests marked ``slow``
+# (they start extra processes) are skipped unless ``--run-slow`` is given (README, "Tests").
 GRAPH_FIXTURES = {"graph_env", "sil_bag", "three_runs", "killed"}
 
 

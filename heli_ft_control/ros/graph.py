@@ -319,10 +319,15 @@ class StatusWatcher:
         self.status = msg
 
     def spin(self, timeout: float) -> None:
-        if not self._announced and self.node.count_publishers(self._status_topic) >= 1:
+        if not self._announced and self._plant_status_matched():
             self._ready_pub.publish(self._ready)
             self._announced = True
         self.executor.spin_once(timeout_sec=timeout)
+
+    def _plant_status_matched(self) -> bool:
+        """A /heli/status publisher of another node is known (not the ExternalGuard's, which is ours)."""
+        own = self.node.get_name()
+        return any(i.node_name != own for i in self.node.get_publishers_info_by_topic(self._status_topic))
 
     def close(self) -> None:
         """Tear the watcher's DDS participant down, bounded in time (ros/shutdown.py close_bounded)."""

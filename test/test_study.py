@@ -166,10 +166,25 @@ def _wait_for_runs(out: Path, proc: subprocess.Popen, n: int) -> int:
     raise AssertionError(f"the study ended (exit {proc.returncode}) before {n} runs were on disk")
 
 
+LONG_SEEDS = 20            # 2 x 2 cells x 20 seeds x 3 controllers = 240 runs
+
+
+@pytest.fixture(scope="module")
+def long_baseline(tmp_path_factory, repo):
+    """The same sweep with 20 seeds (240 runs), uninterrupted. With the 60 runs of ``baseline``
+    the rest of the study took ~0.3 s after the 6th run was on disk, so on a busy machine the
+    signal could come after the study had already finished (seen once in CI: exit 0, not 130)."""
+    tmp = tmp_path_factory.mktemp("study_long")
+    spec = write_spec(tmp, repo, seeds={"tuning": f"0:{LONG_SEEDS}"})
+    out = tmp / "uninterrupted"
+    assert study_main([str(spec), "--out", str(out), "--jobs", "2", "--progress", "never", "--no-figures"]) == 0
+    return spec, out, 2 * 2 * LONG_SEEDS * 3
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("sig, jobs", [(signal.SIGKILL, "1"), (signal.SIGINT, "2")])
-def test_killed_study_resumes_to_the_uninterrupted_table(baseline, tmp_path, sig, jobs):
-    spec, ref = baseline
+def test_killed_study_resumes_to_the_uninterrupted_table(long_baseline, tmp_path, sig, jobs):
+    spec, ref, total = long_baseline
     out = tmp_path / "killed"
     proc = subprocess.Popen(study_cmd(spec, out, "--jobs", jobs), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, start_new_session=True)
@@ -181,15 +196,15 @@ def test_killed_study_resumes_to_the_uninterrupted_table(baseline, tmp_path, sig
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert proc.returncode == (-9 if sig == signal.SIGKILL else 130), err
     on_disk = len(list((out / RUNS_DIR).glob("*.json")))
-    assert 6 <= on_disk < 60
+    assert proc.returncode == (-9 if sig == signal.SIGKILL else 130), f"{on_disk} of {total} runs on disk; {err}"
+    assert 6 <= on_disk < total
     assert not (out / "runs.parquet").exists()
     again = subprocess.run(study_cmd(spec, out), capture_output=True, text=True, timeout=600)
     assert again.returncode == 2 and "--resume" in again.stderr          # no silent overwrite
     res = subprocess.run(study_cmd(spec, out, "--jobs", "2", "--resume"), capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
-    assert f"{on_disk} on disk, {60 - on_disk} to run" in res.stdout
+    assert f"{on_disk} on disk, {total - on_disk} to run" in res.stdout
     assert identical(read_table(out), read_table(ref))
     assert (out / "summary.json").read_text() == (ref / "summary.json").read_text()
     assert (out / "runs.csv").read_text() == (ref / "runs.csv").read_text()

@@ -31,7 +31,8 @@ def repo() -> Path:
 # Fixtures that start (or need) a real ROS 2 graph. A test that uses one of them, or any
 # test of a module that sets ``pytestmark = pytest.mark.graph``, is a "graph" test:
 # ``pytest -m "not graph"`` runs the core and analysis tests alone. Tests marked ``slow``
-# (they start extra processes) are skipped unless ``--run-slow`` is given (README, "Tests").
+# (they start extra processes or repeat a check over many runs; setup.cfg) are skipped
+# unless ``--run-slow`` or HELI_RUN_SLOW=1 is given (README, "Tests").
 GRAPH_FIXTURES = {"graph_env", "sil_bag", "three_runs", "killed"}
 
 

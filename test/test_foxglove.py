@@ -169,7 +169,7 @@ def test_sil_foxglove_streams_the_running_graph(tmp_path, graph_env):
     assert f"live view on ws://127.0.0.1:{port}" in out
     bag = batch_of(tmp_path / "bags") / "ft_do"
     _check_stream(channels, data, bag)
-    # the plant waited for the bridge at start-up (so a client sees the run from step 0)
+    # the plant waited for the bridge at start-up (so a client sees the run from its start)
     params = yaml.safe_load((batch_of(tmp_path / "bags") / "logs" / "ft_do" / "params.yaml").read_text())
     assert params["plant"]["ros__parameters"]["wait_for"].split(",")[-1] == "foxglove_bridge"
     # the bridge's own log says it served and stopped cleanly

@@ -13,7 +13,7 @@ reference it also publishes:
   ``base_link`` (the helicopter) and ``ned`` -> ``reference`` (where it should be);
 - ``/heli/pose``, ``/heli/reference_pose`` (foxglove.PoseInFrame, frame ``ned``);
 - ``/heli/scene`` (foxglove.SceneUpdate): a helicopter body, the flown path and the
-  reference path, a few times a second of simulated time.
+  reference path, at most 5 times a second of wall time.
 
 The bridge subscribes to a graph topic only while a client subscribes to a channel made
 from it (the latched status always), so an idle live view costs the graph nothing per
@@ -163,7 +163,7 @@ class LiveStream:
         return any(c.has_sinks() for c in self._derived)
 
     def _on_reference(self, raw: bytes) -> None:
-        # always kept (the reference runs up to 200 steps ahead, so a client that subscribes
+        # always kept (the reference runs AHEAD steps ahead, so a client that subscribes
         # late still gets the tracking error); pruned as the states pass
         d = self._dec_ref(raw)
         if d["header"] in self.refs:

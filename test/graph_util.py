@@ -124,19 +124,32 @@ def batch_of(out: Path) -> Path:
 
 def node_pids(name: str, domain: str) -> list[int]:
     """PIDs of the running node executable ``name`` on ROS domain ``domain``."""
-    pids = []
-    target = exe(name)
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            cmd = (d / "cmdline").read_bytes().split(b"\0")
-            env = (d / "environ").read_bytes().split(b"\0")
-        except OSError:
-            continue
-        if any(c.decode(errors="replace") == target for c in cmd[:2]) and f"ROS_DOMAIN_ID={domain}".encode() in env:
-            pids.append(int(d.name))
-    return pids
+    from heli_ft_control.ros.graph import node_processes
+    return list(node_processes(domain, (name,)))
+
+
+def sil_in_own_domain(tmp: Path, controller: str, seed: int, duration: float):
+    """``sil --controller CONTROLLER`` on a short scenario in ``tmp``, on a leased domain (for
+    module fixtures, which cannot use the per-test ``graph_env``): (result, batch folder, config)."""
+    from heli_ft_control.ros.domain import graph_environment, lease_domain
+    cfg = short_config(tmp, seed=seed, duration=duration)
+    with lease_domain() as lease:
+        res = run_sil(["--controller", controller, "--config", str(cfg), "--out", str(tmp / "bags")],
+                      graph_environment(lease.domain_id))
+    return res, batch_of(tmp / "bags"), cfg
+
+
+def installed_typestore():
+    """A rosbags typestore (ROS 2 Jazzy) with the installed heli_msgs .msg files: the tests'
+    own reader of the message definitions, independent of the package's bag/msgdefs.py."""
+    from ament_index_python.packages import get_package_share_directory
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = {}
+    for f in (Path(get_package_share_directory("heli_msgs")) / "msg").glob("*.msg"):
+        types.update(get_types_from_msg(f.read_text(), f"heli_msgs/msg/{f.stem}"))
+    store.register(types)
+    return store
 
 
 def python() -> str:

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from graph_util import batch_of, communicate, exe, run_sil, short_config
+from graph_util import communicate, exe, installed_typestore, sil_in_own_domain
 from heli_ft_control import topics
 from heli_ft_control.bag.read import read_run
 from heli_ft_control.bag.write import BagWriter
@@ -23,15 +23,7 @@ from inprocess import run_main
 
 
 def _typestore():
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-    from ament_index_python.packages import get_package_share_directory
-    store = get_typestore(Stores.ROS2_JAZZY)
-    share = Path(get_package_share_directory("heli_msgs")) / "msg"
-    types = {}
-    for f in share.glob("*.msg"):
-        types.update(get_types_from_msg(f.read_text(), f"heli_msgs/msg/{f.stem}"))
-    store.register(types)
-    return store
+    return installed_typestore()
 
 
 def test_synthetic_run_with_known_errors_gives_known_metrics(tmp_path):
@@ -71,14 +63,10 @@ def test_synthetic_run_with_known_errors_gives_known_metrics(tmp_path):
 
 @pytest.fixture(scope="module")
 def sil_bag(tmp_path_factory):
-    from heli_ft_control.ros.domain import graph_environment, lease_domain
     tmp = tmp_path_factory.mktemp("evalsil")
-    cfg = short_config(tmp, seed=2, duration=2.0)
-    with lease_domain() as lease:
-        res = run_sil(["--controller", "ft_do", "--config", str(cfg), "--out", str(tmp / "bags")],
-                      graph_environment(lease.domain_id))
+    res, batch, cfg = sil_in_own_domain(tmp, "ft_do", seed=2, duration=2.0)
     assert res.returncode == 0, res.stdout + res.stderr
-    return batch_of(tmp / "bags") / "ft_do", cfg, tmp
+    return batch / "ft_do", cfg, tmp
 
 
 def test_recorded_sil_run_evaluates_to_simulates_numbers_with_every_figure(sil_bag):

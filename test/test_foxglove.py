@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from graph_util import batch_of, exe, run_sil, short_config
+from graph_util import batch_of, exe, run_sil, short_config, sil_in_own_domain
 from heli_ft_control import topics
 from heli_ft_control.bag.cdr import Decoder, plan_for
 from heli_ft_control.bag.msgdefs import full_msgdef
@@ -79,6 +79,20 @@ async def _client(port: int, proc: subprocess.Popen, timeout: float) -> tuple[di
     finally:
         await ws.close()
     return channels, data
+
+
+def _stream(cmd: list[str], env: dict, port: int, timeout: float = 120):
+    """Run ``cmd`` (a live view on ``port``) with a client on every channel until it ends:
+    (exit status, its output, channels, data) as :func:`_client` gives them."""
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        channels, data = asyncio.run(_client(port, proc, timeout=timeout))
+        out, _ = proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return proc.returncode, out, channels, data
 
 
 def _bag_states(folder: Path) -> dict[int, bytes]:
@@ -155,17 +169,10 @@ def test_sil_foxglove_streams_the_running_graph(tmp_path, graph_env):
     time, so 3 s of flight stream ~150 states; each equals the bag's message of its stamp."""
     port = free_port()
     cfg = short_config(tmp_path, seed=1, duration=3.0)
-    proc = subprocess.Popen([exe("sil"), "--progress", "never", "--controller", "ft_do", "--config", str(cfg),
-                             "--out", str(tmp_path / "bags"), "--foxglove", str(port), "--realtime"],
-                            env=graph_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        channels, data = asyncio.run(_client(port, proc, timeout=120))
-        out, _ = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 0, out
+    code, out, channels, data = _stream([exe("sil"), "--progress", "never", "--controller", "ft_do", "--config",
+                                         str(cfg), "--out", str(tmp_path / "bags"), "--foxglove", str(port),
+                                         "--realtime"], graph_env, port)
+    assert code == 0, out
     assert f"live view on ws://127.0.0.1:{port}" in out
     bag = batch_of(tmp_path / "bags") / "ft_do"
     _check_stream(channels, data, bag)
@@ -191,26 +198,14 @@ def test_sil_foxglove_refuses_a_busy_port_before_starting(tmp_path, graph_env):
 
 @pytest.fixture(scope="module")
 def short_bag(tmp_path_factory):
-    from heli_ft_control.ros.domain import graph_environment, lease_domain
-    tmp = tmp_path_factory.mktemp("foxbag")
-    cfg = short_config(tmp, seed=3, duration=2.0)
-    with lease_domain() as lease:
-        res = run_sil(["--controller", "ft", "--config", str(cfg), "--out", str(tmp / "bags")],
-                      graph_environment(lease.domain_id))
+    res, batch, _ = sil_in_own_domain(tmp_path_factory.mktemp("foxbag"), "ft", seed=3, duration=2.0)
     assert res.returncode == 0, res.stdout + res.stderr
-    return batch_of(tmp / "bags") / "ft"
+    return batch / "ft"
 
 
 def test_replay_foxglove_streams_a_bag(short_bag, graph_env):
     port = free_port()
-    proc = subprocess.Popen([exe("replay"), str(short_bag), "--foxglove", str(port), "--delay", "1.0"],
-                            env=graph_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        channels, data = asyncio.run(_client(port, proc, timeout=120))
-        out, _ = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 0, out
+    code, out, channels, data = _stream([exe("replay"), str(short_bag), "--foxglove", str(port), "--delay", "1.0"],
+                                        graph_env, port)
+    assert code == 0, out
     _check_stream(channels, data, short_bag)

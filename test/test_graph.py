@@ -14,7 +14,8 @@ import pytest
 
 pytestmark = pytest.mark.graph
 
-from graph_util import Lines, batch_of, communicate, exe, node_pids, run_sil, short_config, start_sil
+from graph_util import (Lines, batch_of, communicate, exe, node_pids, run_sil, short_config, sil_in_own_domain,
+                        start_sil)
 from heli_ft_control import topics
 from heli_ft_control.bag.read import read_run
 from heli_ft_control.sim.closed_loop import run
@@ -50,13 +51,7 @@ def _mcap_messages(mcap_file: Path) -> dict[str, list]:
 @pytest.fixture(scope="module")
 def three_runs(tmp_path_factory):
     """sil --controller all on a 2 s scenario; shared by the read-back tests."""
-    from heli_ft_control.ros.domain import graph_environment, lease_domain
-    tmp = tmp_path_factory.mktemp("sil")
-    cfg = short_config(tmp, seed=3, duration=2.0)
-    with lease_domain() as lease:
-        env = graph_environment(lease.domain_id)
-        res = run_sil(["--controller", "all", "--config", str(cfg), "--out", str(tmp / "bags")], env)
-    return res, batch_of(tmp / "bags"), cfg
+    return sil_in_own_domain(tmp_path_factory.mktemp("sil"), "all", seed=3, duration=2.0)
 
 
 def test_sil_all_runs_and_prints_the_table(three_runs):

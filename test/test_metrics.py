@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -84,8 +83,7 @@ def test_evaluate_reports_the_study_metrics_of_a_bag(tmp_path, repo):
     non-default switch time): evaluate's extended metrics equal metrics.run_metrics of the run itself."""
     from dataclasses import replace
 
-    from ament_index_python.packages import get_package_share_directory
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    from graph_util import installed_typestore
 
     from heli_ft_control import topics
     from heli_ft_control.analysis.report import comparison
@@ -101,12 +99,7 @@ def test_evaluate_reports_the_study_metrics_of_a_bag(tmp_path, repo):
     res = run(cfg, "ft", record=True)
     assert res.diverged is None and res.command.shape == (len(res.t) - 1, 4)
 
-    store = get_typestore(Stores.ROS2_JAZZY)
-    share = Path(get_package_share_directory("heli_msgs")) / "msg"
-    types = {}
-    for f in share.glob("*.msg"):
-        types.update(get_types_from_msg(f.read_text(), f"heli_msgs/msg/{f.stem}"))
-    store.register(types)
+    store = installed_typestore()
     State, Ref, Cmd = (store.types[f"heli_msgs/msg/{n}"] for n in ("HeliState", "TrajectoryReference", "ActuatorCommand"))
     Header, Time = store.types["std_msgs/msg/Header"], store.types["builtin_interfaces/msg/Time"]
     w = BagWriter(tmp_path / "bag")

@@ -27,7 +27,7 @@ from pathlib import Path
 from ament_index_python.packages import get_package_prefix
 
 from heli_ft_control.ros.domain import _lock_path
-from heli_ft_control.ros.graph import NODES, SHM, shm_files_of, shm_group, shm_groups_in_use
+from heli_ft_control.ros.graph import NODES, SHM, node_processes, shm_files_of, shm_group, shm_groups_in_use
 
 LIB = Path(get_package_prefix("heli_ft_control")) / "lib" / "heli_ft_control"
 KINDS = ("normal", "ctrl-c", "kill-controller", "normal", "kill-recorder")
@@ -40,25 +40,6 @@ plant:
   ros__parameters:
     servo_lag: 0.01
 """
-
-
-def node_processes(domain: int) -> dict[int, str]:
-    """{pid: node} of the running node executables on ROS domain ``domain``."""
-    out = {}
-    targets = {str(LIB / n): n for n in NODES}
-    for d in Path("/proc").iterdir():
-        if not d.name.isdigit():
-            continue
-        try:
-            cmd = (d / "cmdline").read_bytes().split(b"\0")
-            env = (d / "environ").read_bytes().split(b"\0")
-        except OSError:
-            continue
-        name = next((targets[c.decode(errors="replace")] for c in cmd[:2] if c.decode(errors="replace") in targets),
-                    None)
-        if name and f"ROS_DOMAIN_ID={domain}".encode() in env:
-            out[int(d.name)] = name
-    return out
 
 
 def lease_is_free(domain: int) -> bool:

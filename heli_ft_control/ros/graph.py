@@ -53,6 +53,27 @@ def executable(name: str) -> list[str]:
     return [sys.executable, "-m", f"heli_ft_control.ros.{name}_node"]
 
 
+def node_processes(domain: int | str, names=None) -> dict[int, str]:
+    """{pid: name} of the installed executables ``names`` (default: the five nodes) running
+    on ROS domain ``domain``, from /proc (for the soak tools and the tests' process checks)."""
+    targets = {executable(n)[-1]: n for n in (NODES if names is None else names)}
+    key = f"ROS_DOMAIN_ID={domain}".encode()
+    out = {}
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            cmd = (d / "cmdline").read_bytes().split(b"\0")
+            env = (d / "environ").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        name = next((targets[c.decode(errors="replace")] for c in cmd[:2] if c.decode(errors="replace") in targets),
+                    None)
+        if name and key in env:
+            out[int(d.name)] = name
+    return out
+
+
 def signal_name(code: int) -> str:
     """'exit code N' or 'killed by signal NAME' for a Popen return code."""
     if code < 0:

@@ -166,28 +166,22 @@ def _wait_for_runs(out: Path, proc: subprocess.Popen, n: int) -> int:
     raise AssertionError(f"the study ended (exit {proc.returncode}) before {n} runs were on disk")
 
 
-LONG_SEEDS = 20            # 2 x 2 cells x 20 seeds x 3 controllers = 240 runs
-
-
-@pytest.fixture(scope="module")
-def long_baseline(tmp_path_factory, repo):
-    """The same sweep with 20 seeds (240 runs), uninterrupted. With the 60 runs of ``baseline``
-    the rest of the study took ~0.3 s after the 6th run was on disk, so on a busy machine the
-    signal could come after the study had already finished (seen once in CI: exit 0, not 130)."""
-    tmp = tmp_path_factory.mktemp("study_long")
-    spec = write_spec(tmp, repo, seeds={"tuning": f"0:{LONG_SEEDS}"})
-    out = tmp / "uninterrupted"
-    assert study_main([str(spec), "--out", str(out), "--jobs", "2", "--progress", "never", "--no-figures"]) == 0
-    return spec, out, 2 * 2 * LONG_SEEDS * 3
+def _default_sigint() -> None:
+    """In the study's process before exec: SIGINT back to its default action. A test runner
+    started in the background by a shell (``make test &``, nohup) ignores SIGINT, and an
+    ignored signal stays ignored across exec, so Python would install no KeyboardInterrupt
+    handler and the study would run to the end (seen in CI as exit 0 instead of 130)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("sig, jobs", [(signal.SIGKILL, "1"), (signal.SIGINT, "2")])
-def test_killed_study_resumes_to_the_uninterrupted_table(long_baseline, tmp_path, sig, jobs):
-    spec, ref, total = long_baseline
+def test_killed_study_resumes_to_the_uninterrupted_table(baseline, tmp_path, sig, jobs):
+    spec, ref = baseline
+    total = 60
     out = tmp_path / "killed"
     proc = subprocess.Popen(study_cmd(spec, out, "--jobs", jobs), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
+                            text=True, start_new_session=True, preexec_fn=_default_sigint)
     try:
         _wait_for_runs(out, proc, 6)
         proc.send_signal(sig)

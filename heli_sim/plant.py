@@ -230,16 +230,20 @@ class Plant:
                    self.data, ds)
         return ds
 
-    def step(self, u, dt: float) -> None:
-        """Integrate from t to t + dt with RK4 substeps, command u held. Raises Diverged."""
+    def step(self, u, dt: float, truth: bool = True) -> None:
+        """Integrate from t to t + dt with RK4 substeps, command u held. Raises Diverged.
+
+        ``truth=False`` leaves the truth's update to the caller, who then calls
+        :meth:`update_truth` (same ``dt``) before the next step: the plant node publishes the
+        state first and updates the truth after (docs/GRAPH.md, "Speed of the graph")."""
         n = self.substeps(dt)
         self.last_u = np.array(u, dtype=float)
         self.t = float(rk4_step(self.s, self.last_u, self.t, n, self.data, self._work))
         code = guard(self.s, self.data)
         if code != OK:
             raise Diverged(self.t, guard_reason(code, self.s))
-        if self.track_truth:
-            self._update_truth(dt)
+        if self.track_truth and truth:
+            self.update_truth(dt)
 
     # ------------------------------------------------------------------ outputs
     def state_arrays(self) -> dict[str, NDArray[np.float64]]:
@@ -247,7 +251,8 @@ class Plant:
         return {"position": s[0:3].copy(), "velocity": s[3:6].copy(), "euler": s[6:9].copy(),
                 "angular_velocity": s[9:12].copy(), "flapping": s[12:14].copy()}
 
-    def _update_truth(self, dt: float) -> None:
+    def update_truth(self, dt: float) -> None:
+        """The truth at the state just reached (after ``step(u, dt, truth=False)``)."""
         disturbance_truth(self.s, self.last_u, self.t, self.data, self._truth, self._work[0])
         rate = self._truth[6:12]
         if self._have_prev_rate:

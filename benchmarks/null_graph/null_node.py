@@ -27,9 +27,9 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
 from heli_ft_control import topics
-from heli_ft_control.ros.common import HeliNode, run_node, running, spin_once
+from heli_ft_control.ros.common import HeliNode, Inbox, run_node, running, spin_once
 from heli_ft_control.ros.qos import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
-from heli_ft_control.ros.recorder_node import RECORDER_CLOCK_QOS
+from heli_ft_control.ros.recorder_node import INBOX_NODE, RECORDER_CLOCK_QOS, TAKE_PERIOD
 from heli_ft_control.ros.reference_node import AHEAD
 from heli_ft_control.stamps import NS_PER_S, header_stamp_ns, period_ns
 
@@ -118,9 +118,9 @@ class NullPlant(NullNode):
         self.publish_status(RunStatus.RUNNING, 0)
         report_every = max(1, int(round(1.0 / self.dt)))
         for k in range(self.n_steps + 1):
-            self.clock_pub.publish(self.clock.at(k))
-            self.state_pub.publish(self.state.at(k))
+            self.state_pub.publish(self.state.at(k))      # the real plant's order
             self.truth_pub.publish(self.truth.at(k))
+            self.clock_pub.publish(self.clock.at(k))
             if k % report_every == 0 and k:
                 self.publish_status(RunStatus.RUNNING, k)
             if k == self.n_steps:
@@ -249,23 +249,24 @@ class NullRecorder(NullNode):
         self.final = False
         self.done = False
         self.last_msg = time.monotonic()
+        self.inbox = Inbox(INBOX_NODE)
         for topic, ros_type in topics.RECORDED.items():
             qos = (RECORDER_CLOCK_QOS if topic == topics.CLOCK
                    else LATCHED_QOS if topic in (topics.STATUS, topics.GUARD) else LOCKSTEP_QOS)
             pkg, _, name = ros_type.split("/")
             cls = getattr(__import__(f"{pkg}.msg", fromlist=[name]), name)
-            self.create_subscription(cls, topic, self._counter(topic), qos, raw=True)
+            self.inbox.subscribe(cls, topic, qos)
         self.create_subscription(RunStatus, topics.STATUS, self.on_status, LATCHED_QOS)
+        self.wall_timer(TAKE_PERIOD, self.take)       # taken in batches, as the real recorder does
         self._ready_timer = self.wall_timer(0.05, self._check_ready)
         self.wall_timer(0.1, self._check_end)
 
-    def _counter(self, topic: str):
-        counts = self.counts
-
-        def cb(raw: bytes) -> None:
-            counts[topic] += 1
+    def take(self) -> None:
+        batch = self.inbox.take()
+        for _, _, topic, _ in batch:
+            self.counts[topic] += 1
+        if batch:
             self.last_msg = time.monotonic()
-        return cb
 
     def _check_ready(self) -> None:
         if all(self.count_publishers(t) >= 1 for t in topics.RECORDED if t != topics.GUARD):

@@ -30,6 +30,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from datetime import datetime, timezone
 from pathlib import Path
@@ -273,12 +274,24 @@ def plant_peers(args, params: Path) -> None:
     write_param_file(sections, {"plant": {"wait_for": ",".join([wait_for] + extra)}}, params)
 
 
-def foxglove_extra(args) -> dict[str, list[str]]:
+def live_feed(args, params: Path) -> str | None:
+    """With --foxglove: the Unix socket path of the recorder's live feed to the bridge
+    (ros/live_feed.py), set as the recorder's ``live_feed``; a short path in a fresh
+    temporary folder (socket paths are limited to ~100 bytes), removed after the run."""
+    if args.foxglove is None:
+        return None
+    path = str(Path(tempfile.mkdtemp(prefix="heli-live-")) / "feed")
+    write_param_file(read_param_file(params), {"recorder": {"live_feed": path}}, params)
+    return path
+
+
+def foxglove_extra(args, feed: str | None = None) -> dict[str, list[str]]:
     """The bridge process for run_graph's ``extra`` (empty without --foxglove)."""
     if args.foxglove is None:
         return {}
     return {"foxglove_bridge": executable("foxglove_bridge") + ["--port", str(args.foxglove),
-                                                                "--host", args.foxglove_host]}
+                                                                "--host", args.foxglove_host]
+            + (["--feed", feed] if feed else [])}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -355,6 +368,7 @@ def _main(argv: list[str] | None = None) -> int:
                 logs = batch / "logs" / label
                 params = run_params(mode, args, cfg_path, batch, logs, label if ext else None)
                 plant_peers(args, params)
+                feed = live_feed(args, params)
                 if ext is not None:
                     print(f"sil: {label}: external {ext.role}: {ext.command} (log {logs / (ext.role + '.log')}; "
                           f"HELI_PARAMS_FILE={params})", flush=True)
@@ -367,9 +381,11 @@ def _main(argv: list[str] | None = None) -> int:
                 try:
                     oc = run_graph(label, params, batch / label, logs, env, domain, interrupted, progress.update,
                                    commands=commands, external={ext.role: ext} if ext else None,
-                                   extra=foxglove_extra(args))
+                                   extra=foxglove_extra(args, feed))
                 finally:
                     progress.close()
+                    if feed is not None:
+                        shutil.rmtree(Path(feed).parent, ignore_errors=True)
             finally:
                 previous_lease = lease
             outcomes.append(oc)

@@ -269,8 +269,15 @@ class TrackingLaw:
         self.mode_code = MODE_CODES[self.name]
         self.thrust = np.array([model.m * model.g, 0.0])      # T_m [N], dT_m [N/s]
         self.diag = np.zeros(N_DIAG)
-        self.diagnostics: dict = {}
+        self._stepped = False
         self._zero = np.zeros((6, 3))
+
+    @property
+    def diagnostics(self) -> dict:
+        """The last step's diagnostics ({} before the first). Built when read, from the
+        diagnostics array that ``compute`` fills: the controller node reads it after the
+        command is out, so building it is off the lockstep's critical path."""
+        return diagnostics_dict(self.diag, self.mode_code) if self._stepped else {}
 
     def compute(self, t: float, state, reference: ReferenceSample,
                 estimate: DisturbanceEstimateValue | None = None) -> Vec:
@@ -284,7 +291,7 @@ class TrackingLaw:
                                    self.thrust, self.dt, u, self.diag)
         if code != OK:
             raise Diverged(t, guard_message(code, value, state.euler, self.config.thrust_min))
-        self.diagnostics = diagnostics_dict(self.diag, self.mode_code)
+        self._stepped = True
         return u
 
 

@@ -23,7 +23,7 @@ from heli_ft_control.errors import ConfigError
 from heli_ft_control.ros.conversions import STATE_CHECKED, check_values
 from heli_ft_control.ros.qos import LATCHED_QOS
 from heli_ft_control.ros.shutdown import finish, teardown
-from heli_ft_control.stamps import NS_PER_S, period_ns, split_ns, step_ns, step_of_ns
+from heli_ft_control.stamps import NS_PER_S, header_stamp_ns, period_ns, split_ns, step_ns, step_of_ns
 
 # Inputs with any value beyond this magnitude are rejected as out of range (no physical
 # state, reference, estimate or command of this testbed comes near it).
@@ -38,6 +38,8 @@ class HeliNode(Node):
         self.values = self._declare_and_read(name)
         self.exit_code = 0
         self.rejected = 0
+        if self.values.get("nice"):
+            renice_threads(self.values["nice"])
 
     def _declare_and_read(self, name: str) -> dict[str, Any]:
         values: dict[str, Any] = {}
@@ -131,8 +133,13 @@ class StateInput:
         if bad is not None:
             self.reject(f"state of step {k}: {bad}")
         elif k >= self.next_k and k not in self.states:
-            self.states[k] = vals
+            self.states[k] = self.keep_state(vals)
             self.process()
+
+    def keep_state(self, vals: tuple):
+        """What ``states`` keeps of an accepted state (its unpacked values; a node that waits
+        for other inputs of the step converts it here, off the critical path)."""
+        return vals
 
 
 def raw_decoder(ros_type: str):
@@ -172,6 +179,67 @@ def spin_once(executor, timeout_sec: float) -> None:
         raise ExternalShutdownException() from None
     if STOP.is_set():
         raise ExternalShutdownException()
+
+
+def renice_threads(increment: int) -> None:
+    """Add ``increment`` to the niceness of every thread of this process (Python's and the
+    middleware's; threads started later inherit it). Raising niceness needs no privilege."""
+    try:
+        tids = [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        tids = [0]
+    for tid in tids:
+        try:
+            os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + increment))
+        except (AttributeError, OSError):
+            pass
+
+
+class Inbox:
+    """Raw subscriptions that no executor spins, taken in batches.
+
+    They belong to a second node of the process (``name``) that is never added to an
+    executor, so a message that arrives wakes no Python thread: it waits in the reader's
+    keep-last history until :meth:`take` takes what every subscription holds. A node that
+    needs every message but not at once (the recorder) saves a wake-up and a callback per
+    message, and its per-message work runs in one warm loop (docs/GRAPH.md, "Speed of the
+    graph"). The history depth of each subscription bounds how long ``take`` may wait."""
+
+    def __init__(self, name: str) -> None:
+        self.node = Node(name)
+        self.subs: list[tuple[int, str, Any]] = []
+
+    def subscribe(self, msg_type, topic: str, qos) -> None:
+        sub = self.node.create_subscription(msg_type, topic, _ignore, qos, raw=True)
+        self.subs.append((len(self.subs), topic, sub))
+
+    def unsubscribe(self, topic: str) -> None:
+        for entry in [e for e in self.subs if e[1] == topic]:
+            self.subs.remove(entry)
+            self.node.destroy_subscription(entry[2])
+
+    def take(self) -> list[tuple[int, int, str, bytes]]:
+        """Every message waiting, as (stamp [ns], subscription index, topic, CDR bytes),
+        sorted by stamp, then by the order the subscriptions were made (then by arrival)."""
+        got = []
+        for index, topic, sub in self.subs:
+            take, cls = sub.handle.take_message, sub.msg_type
+            while (taken := take(cls, True)) is not None:
+                raw = taken[0]
+                got.append((header_stamp_ns(raw), index, topic, raw))
+        got.sort(key=_stamp_then_index)
+        return got
+
+    def destroy(self) -> None:
+        self.node.destroy_node()
+
+
+def _ignore(_msg) -> None:
+    pass
+
+
+def _stamp_then_index(item: tuple) -> tuple[int, int]:
+    return item[0], item[1]
 
 
 def make_executor():

@@ -82,6 +82,10 @@ class ControllerNode(StateInput, HeliNode):
         except Diverged:
             pass
 
+    def keep_state(self, vals: tuple) -> VehicleState:
+        # converted when it arrives: under ft_do the estimate of the step comes after it
+        return VehicleState(*state_arrays_from_values(vals))
+
     def on_ref(self, raw: bytes) -> None:
         stamp, vals = self._read_ref.read(raw)
         k = step_of_ns(stamp, self._dt_ns)
@@ -89,7 +93,8 @@ class ControllerNode(StateInput, HeliNode):
         if bad is not None:
             self.reject(f"reference of step {k}: {bad}")
         elif k >= self.next_k:
-            self.refs.setdefault(k, vals)
+            if k not in self.refs:
+                self.refs[k] = reference_from_values(vals, k * self.dt)     # ahead of its step
             self.process()
 
     def on_est(self, raw: bytes) -> None:
@@ -108,12 +113,12 @@ class ControllerNode(StateInput, HeliNode):
                and (not need_est or self.next_k in self.ests)):
             k = self.next_k
             t = k * self.dt
-            position, velocity, euler, omega = state_arrays_from_values(self.states.pop(k))
-            ref = reference_from_values(self.refs.pop(k), t)
+            state = self.states.pop(k)
+            ref = self.refs.pop(k)
             est_v = self.ests.pop(k, None)
             est = estimate_from_values(est_v) if (need_est and est_v is not None) else None
             try:
-                command = self.controller.compute(t, VehicleState(position, velocity, euler, omega), ref, est)
+                command = self.controller.compute(t, state, ref, est)
             except Diverged as exc:
                 self.tripped = True
                 diag = ControllerDiagnostics()

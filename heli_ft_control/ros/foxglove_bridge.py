@@ -1,6 +1,6 @@
 """``foxglove_bridge``: stream the running graph to Foxglove over the Foxglove WebSocket protocol.
 
-foxglove_bridge [--port 8765] [--host 127.0.0.1] [--ros-args ...]
+foxglove_bridge [--port 8765] [--host 127.0.0.1] [--rate 50] [--feed PATH] [--ros-args ...]
 
 Started by ``sil --foxglove`` on the graph's domain (docs/GRAPH.md, "Live view"). It
 subscribes raw to every recorded topic and forwards the CDR bytes unchanged on ``cdr``
@@ -26,7 +26,11 @@ live view never holds the graph back (docs/GRAPH.md, "Live view"):
   (default 50 Hz) the bridge takes what they hold, i.e. the latest sample of each topic.
   A message the bridge does not take costs it nothing in Python; what reaches a client is
   a sample of the run (every value as recorded), the bag has every message;
-- it runs under SCHED_IDLE (else nice 19): only on CPU time the graph leaves idle.
+- it runs under SCHED_IDLE (else nice 19): only on CPU time the graph leaves idle;
+- with ``--feed PATH`` (what ``sil --foxglove`` uses) it has no DDS subscription to the
+  lockstep topics at all: the recorder, which takes every message anyway, sends it samples
+  of them over a Unix datagram socket (ros/live_feed.py; the recorder's ``live_feed``
+  parameter), so the live view adds no reader, and no write per step, to the graph.
 
 The run status is subscribed latched and handled as it comes. The bridge reports on
 ``/heli/ready`` like the nodes, and ``sil --foxglove`` adds it to the plant's ``wait_for``,
@@ -297,9 +301,10 @@ class _Subscriptions:
     topics are sampled: their subscriptions belong to ``sampler``, a node that no executor
     spins, and :meth:`poll` takes what their keep-last histories hold."""
 
-    def __init__(self, node, sampler, stream: LiveStream, requests) -> None:
+    def __init__(self, node, sampler, stream: LiveStream, requests, feed=None) -> None:
         from heli_ft_control.ros.qos import LATCHED_QOS
         self.node, self.sampler, self.stream, self.requests = node, sampler, stream, requests
+        self.feed = feed            # a live_feed.FeedReceiver: the recorder's samples instead of DDS
         self.latched_qos = LATCHED_QOS
         self.count: dict[str, int] = {t: 0 for t in FORWARDED}
         self.subs: dict[str, object] = {}
@@ -332,7 +337,7 @@ class _Subscriptions:
             if topic not in self.count:
                 continue
             self.count[topic] = max(0, self.count[topic] + delta)
-            if topic in (topics.STATUS, topics.GUARD):
+            if topic in (topics.STATUS, topics.GUARD) or self.feed is not None:
                 continue
             if self.count[topic] and topic not in self.subs:
                 self._subscribe(topic)
@@ -342,6 +347,13 @@ class _Subscriptions:
     def poll(self) -> None:
         """Feed the stream what the sampled subscriptions hold, references first (so the
         state's own reference is known), each topic in stamp order."""
+        if self.feed is not None:
+            got = self.feed.drain()
+            got.sort(key=lambda item: (item[0] != topics.REFERENCE, header_stamp_ns(item[1])))
+            for topic, raw in got:
+                self.stream.message(topic, raw, header_stamp_ns(raw))
+                self.sampled += 1
+            return
         for topic in sorted(self.subs, key=lambda t: t != topics.REFERENCE):
             if topic in (topics.STATUS, topics.GUARD):
                 continue
@@ -357,7 +369,7 @@ class _Subscriptions:
                 self.sampled += 1
 
 
-def _make_nodes(stream: LiveStream, requests):
+def _make_nodes(stream: LiveStream, requests, feed=None):
     from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
     from std_msgs.msg import String
@@ -366,7 +378,7 @@ def _make_nodes(stream: LiveStream, requests):
 
     node = Node("foxglove_bridge")
     sampler = Node("foxglove_bridge_sampler")
-    subs = _Subscriptions(node, sampler, stream, requests)
+    subs = _Subscriptions(node, sampler, stream, requests, feed)
     # start-up handshake: with `sil --foxglove` the plant also waits for this node, so a
     # client connected by then sees the run from its first step (announced once every
     # lockstep topic has a publisher)
@@ -401,9 +413,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--host", default=DEFAULT_HOST, help=f"address to bind (default {DEFAULT_HOST})")
     ap.add_argument("--rate", type=float, default=DEFAULT_RATE,
                     help=f"how often to sample the lockstep topics [Hz, wall clock] (default {DEFAULT_RATE:g})")
+    ap.add_argument("--feed", default=None, metavar="PATH",
+                    help="take the lockstep topics from the recorder's live feed at this Unix socket path (the "
+                         "recorder's live_feed parameter; what sil --foxglove does) instead of subscribing to them")
     args = ap.parse_args(remove_ros_args(argv)[1:])
     if not 0 < args.rate <= 1000:
         ap.error(f"--rate must be in (0, 1000] Hz, got {args.rate}")
+    feed = None
+    if args.feed:
+        from heli_ft_control.ros.live_feed import FeedReceiver
+        try:
+            feed = FeedReceiver(args.feed)
+        except OSError as exc:
+            print(f"foxglove_bridge: error: cannot bind the live feed socket {args.feed}: {exc}", file=sys.stderr,
+                  flush=True)
+            return 2
     requests = queue.SimpleQueue()
     try:
         stream = LiveStream(args.host, args.port, on_demand=requests, sampled=True)
@@ -418,7 +442,7 @@ def main(argv: list[str] | None = None) -> int:
     node = sampler = subs = None
     period = 1.0 / args.rate
     try:
-        node, sampler, subs = _make_nodes(stream, requests)
+        node, sampler, subs = _make_nodes(stream, requests, feed)
         executor = common.make_executor()
         executor.add_node(node)             # not the sampler: its messages wait to be taken
         next_poll = time.monotonic()
@@ -432,9 +456,11 @@ def main(argv: list[str] | None = None) -> int:
         pass
     finally:
         sampled = subs.sampled if subs is not None else 0
-        print(f"foxglove_bridge: {stream.forwarded} messages forwarded ({sampled} lockstep samples taken)",
-              flush=True)
+        print(f"foxglove_bridge: {stream.forwarded} messages forwarded ({sampled} lockstep samples "
+              f"{'from the recorder' if feed is not None else 'taken'})", flush=True)
         stream.close()
+        if feed is not None:
+            feed.close()
         for n in (sampler, node):
             if n is not None:
                 n.destroy_node()

@@ -92,10 +92,15 @@ class PlantNode(HeliNode):
 
     # ------------------------------------------------------------------ outputs
     def publish_step(self, k: int) -> None:
+        """State first: it is the one message of the step on the lockstep's critical path (the
+        observer and the controller wait for it); the truth is brought up to date after it
+        is out, and /clock goes last (docs/GRAPH.md, "Speed of the graph")."""
         t_ns = k * self._dt_ns
-        self.clock_pub.publish(self._clock_cdr.encode(t_ns))
         self.state_pub.publish(state_cdr(self._state_cdr, t_ns, k, self.plant.state_arrays(), self.rejected, self.late))
+        if k:
+            self.plant.update_truth(self.dt)
         self.truth_pub.publish(estimate_cdr(self._truth_cdr, t_ns, self.plant.truth(), self.rejected))
+        self.clock_pub.publish(self._clock_cdr.encode(t_ns))
 
     def publish_status(self, state: int, reason: str = "") -> None:
         msg = RunStatus()
@@ -178,7 +183,7 @@ class PlantNode(HeliNode):
                 return
             self.last_valid = u
             try:
-                self.plant.step(u, self.dt)
+                self.plant.step(u, self.dt, truth=False)     # the truth: in publish_step
             except Diverged as exc:
                 self.k = k + 1
                 self.end_diverged(exc)

@@ -1,7 +1,11 @@
 """``recorder`` node: every topic of the graph into ``<output_dir>/<run_id>/`` (rosbag2 MCAP).
 
 Raw subscriptions: the CDR bytes are written exactly as they came off the wire, with the
-message's simulated stamp as log time (so bag contents are deterministic). The run's
+message's simulated stamp as log time (so bag contents are deterministic). They are not
+spun: every ``TAKE_PERIOD`` of wall time the recorder takes what they hold and writes the
+batch in stamp order (ros/common.py ``Inbox``; their keep-last histories hold
+``LOCKSTEP_DEPTH`` messages, about a second of the graph at full speed), so a message
+costs the recorder no wake-up of its own (docs/GRAPH.md, "Speed of the graph"). The run's
 configuration is embedded as MCAP metadata. The bag is closed as soon as it holds the
 plant's final status and, for a finished run, every message stamped t_0 .. t_N on every
 lockstep topic (the recorder knows the count: N + 1 each); the node then stays up, like
@@ -24,13 +28,16 @@ from heli_msgs.msg import RunStatus
 
 from heli_ft_control import __version__, topics
 from heli_ft_control.bag.write import BagWriter, qos_to_yaml
-from heli_ft_control.stamps import header_stamp_ns
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.bag.msgdefs import full_msgdef, type_hash
-from heli_ft_control.ros.common import HeliNode, run_node
+from heli_ft_control.ros.common import HeliNode, Inbox, run_node
+from heli_ft_control.ros.live_feed import FeedSender
 from heli_ft_control.ros.qos import LATCHED_QOS, LOCKSTEP_QOS
 
 STEP_TOPICS = topics.PER_STEP
+
+TAKE_PERIOD = 0.01      # s of wall time between the recorder's takes of its subscriptions
+INBOX_NODE = "recorder_inbox"   # the recorder's subscriptions belong to this second node
 
 RECORDER_CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
                                 reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
@@ -60,12 +67,13 @@ class RecorderNode(HeliNode):
         self.complete = 0                 # STEP_TOPICS that hold all N + 1 steps
         self.closed_how = ""
         self._embed_config()
-        self.subs = []
+        self.inbox = Inbox(INBOX_NODE)
         for topic, ros_type in topics.RECORDED.items():
             qos = (RECORDER_CLOCK_QOS if topic == topics.CLOCK else LATCHED_QOS if topic in (topics.STATUS, topics.GUARD)
                    else LOCKSTEP_QOS)
-            cls = _type_class(ros_type)
-            self.subs.append(self.create_subscription(cls, topic, self._make_cb(topic, ros_type), qos, raw=True))
+            self.inbox.subscribe(_type_class(ros_type), topic, qos)
+        self.feed = FeedSender(v["live_feed"], v["live_rate"]) if v["live_feed"] else None
+        self._take_timer = self.wall_timer(TAKE_PERIOD, self.take)
         self._ready_timer = self.wall_timer(0.05, self._check_ready)
         self._end_timer = self.wall_timer(0.1, self._check_end)
         self.get_logger().info(f"recording to {self.writer.path}")
@@ -91,23 +99,29 @@ class RecorderNode(HeliNode):
         self.writer.add_topic(topic, ros_type, full_msgdef(ros_type), qos_to_yaml([i.qos_profile for i in infos]),
                               type_hash(ros_type))
 
-    def _make_cb(self, topic: str, ros_type: str):
-        def cb(data: bytes) -> None:
-            if self.writer.closed:
-                return
-            if topic not in self.writer.topics:
-                self._register(topic, ros_type)
-            self.writer.write(topic, data, header_stamp_ns(data))
-            self.last_msg = time.monotonic()
-            if topic in self.step_counts:
-                self.step_counts[topic] += 1
-                if self.step_counts[topic] == self.n_steps + 1:
+    def take(self) -> None:
+        """Write what the subscriptions hold, in stamp order; then check for the run's end."""
+        if self.writer.closed:
+            return
+        batch = self.inbox.take()
+        if not batch:
+            return
+        write, counts, registered = self.writer.write, self.step_counts, self.writer.topics
+        for stamp, _, topic, data in batch:
+            if topic not in registered:
+                self._register(topic, topics.RECORDED[topic])
+            write(topic, data, stamp)
+            if topic in counts:
+                counts[topic] += 1
+                if counts[topic] == self.n_steps + 1:
                     self.complete += 1
             elif topic == topics.STATUS:
                 self.on_status(deserialize_message(bytes(data), RunStatus))
-            if self.final is not None:
-                self._check_complete()
-        return cb
+        self.last_msg = time.monotonic()
+        if self.feed is not None:
+            self.feed.offer(batch, force=self.final is not None)   # the run's last steps always
+        if self.final is not None:
+            self._check_complete()
 
     def _check_ready(self) -> None:
         # the guard and the diagnostics are optional for a controller (docs/CONTRACT.md)
@@ -148,8 +162,15 @@ class RecorderNode(HeliNode):
     def close(self) -> None:
         if not self.writer.closed:
             self.writer.close()
+            if self.feed is not None:
+                self.get_logger().info(f"live view: {self.feed.sent} samples sent, {self.feed.dropped} dropped")
+                self.feed.close()
 
     def on_exit(self) -> None:
+        try:
+            self.take()             # what arrived since the last take
+        except Exception:  # noqa: BLE001 - the context may be shut down already; close what we have
+            pass
         self.close()
 
 

@@ -246,6 +246,10 @@ class Plant:
             self.update_truth(dt)
 
     # ------------------------------------------------------------------ outputs
+    def state_values(self) -> list[float]:
+        """position, velocity, euler, angular_velocity, flapping as one list (the HeliState order)."""
+        return self.s[0:14].tolist()
+
     def state_arrays(self) -> dict[str, NDArray[np.float64]]:
         s = self.s
         return {"position": s[0:3].copy(), "velocity": s[3:6].copy(), "euler": s[6:9].copy(),

@@ -96,9 +96,11 @@ class NullPlant(NullNode):
 
     def wait_ready(self, executor) -> bool:
         deadline = time.monotonic() + self.timeout
-        readers = len([p for p in self.peers if p in ("reference", "observer", "controller", "recorder")])
+        readers = len([p for p in self.peers if p in ("observer", "controller", "recorder")])
+        clock_readers = len([p for p in self.peers if p in ("reference", "recorder")])
         while running():
             if (all(p in self.ready for p in self.peers) and self.state_pub.get_subscription_count() >= readers
+                    and self.clock_pub.get_subscription_count() >= clock_readers
                     and ("recorder" not in self.peers or self.truth_pub.get_subscription_count() >= 1)):
                 end = time.monotonic() + self.values["start_delay"]
                 while time.monotonic() < end:
@@ -146,17 +148,17 @@ class NullPlant(NullNode):
 
 
 class NullReference(NullNode):
-    """On state_k: the references up to step k + AHEAD, as the real reference node does."""
+    """On /clock = t_k: the references up to step k + AHEAD, as the real reference node does."""
 
     def __init__(self) -> None:
         super().__init__("reference")
         self.next_k = 0
         self.ref = Template(TrajectoryReference(), self.dtn)
         self.pub = self.create_publisher(TrajectoryReference, topics.REFERENCE, LOCKSTEP_QOS)
-        self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
-        self.ready_when([self.pub], [topics.STATE])
+        self.create_subscription(Clock, topics.CLOCK, self.on_clock, LOCKSTEP_SUB_QOS, raw=True)
+        self.ready_when([self.pub], [topics.CLOCK])
 
-    def on_state(self, raw: bytes) -> None:
+    def on_clock(self, raw: bytes) -> None:
         last = min(self.step_of_raw(raw) + AHEAD, self.n_steps)
         while self.next_k <= last:
             self.pub.publish(self.ref.at(self.next_k))

@@ -108,10 +108,25 @@ class DisturbanceEstimateValue:
         return DisturbanceEstimateValue(z[1, 0:3].copy(), z[2, 0:3].copy(), z[3, 0:3].copy(),
                                         z[1, 3:6].copy(), z[2, 3:6].copy(), z[3, 3:6].copy())
 
+    @staticmethod
+    def from_array(a: Vec) -> "DisturbanceEstimateValue":
+        """From a (6, 3) array in the ``as_array`` layout; the fields are views of it."""
+        est = DisturbanceEstimateValue(a[0], a[1], a[2], a[3], a[4], a[5])
+        est._array = a
+        return est
+
     def as_array(self) -> Vec:
         """Rows force, force_rate, force_accel, moment, moment_rate, moment_accel: shape (6, 3)."""
+        a = getattr(self, "_array", None)
+        if a is not None:
+            return a
         return np.array([self.force, self.force_rate, self.force_accel,
                          self.moment, self.moment_rate, self.moment_accel], dtype=float)
+
+
+# z (4, 6) flattened -> the 18 estimate values in message order (force, force_rate,
+# force_accel, moment, moment_rate, moment_accel; each x, y, z)
+_Z_TO_MESSAGE = np.array([r * 6 + c for part in (0, 3) for r in (1, 2, 3) for c in range(part, part + 3)])
 
 
 class DisturbanceObserver:
@@ -140,7 +155,14 @@ class DisturbanceObserver:
         """Estimate at step k from state_k (a VehicleState) and u_{k-1}."""
         return self.update_arrays(state.velocity, state.euler, state.omega, u_prev, dt)
 
-    def update_arrays(self, velocity, euler, omega, u_prev, dt: float | None = None) -> DisturbanceEstimateValue:
+    def update_values(self, velocity, euler, omega, u_prev, dt: float | None = None) -> list[float]:
+        """``update_arrays``, returning the 18 estimate values in the DisturbanceEstimate
+        message's order (what the observer node publishes; no intermediate objects)."""
+        self.update_arrays(velocity, euler, omega, u_prev, dt, result=False)
+        return self.z.ravel()[_Z_TO_MESSAGE].tolist()
+
+    def update_arrays(self, velocity, euler, omega, u_prev, dt: float | None = None,
+                      result: bool = True) -> DisturbanceEstimateValue:
         """Step k: state_k measured; u_prev = u_{k-1} was applied over [t_{k-1}, t_k].
 
         Integrates the observer over that interval with the (state_{k-1}, u_{k-1}) model and
@@ -150,4 +172,4 @@ class DisturbanceObserver:
         self._started = observer_step(self.z, self.gains, self._prev, self._started, f64(velocity, dtype=float),
                                       f64(euler, dtype=float), f64(omega, dtype=float), f64(u_prev, dtype=float),
                                       float(dt), self.model.airframe)
-        return DisturbanceEstimateValue.from_z(self.z)
+        return DisturbanceEstimateValue.from_z(self.z) if result else None

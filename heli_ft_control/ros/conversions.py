@@ -148,8 +148,17 @@ def reference_from_values(vals: tuple, t: float) -> ReferenceSample:
 
 
 def estimate_from_values(vals: tuple) -> DisturbanceEstimateValue:
-    a = np.array(vals[0:18])
-    return DisturbanceEstimateValue(a[0:3], a[3:6], a[6:9], a[9:12], a[12:15], a[15:18])
+    return DisturbanceEstimateValue.from_array(np.array(vals[0:18]).reshape(6, 3))
+
+
+def estimate_values_cdr(enc: CdrEncoder, stamp_ns: int, values: list, rejected: int) -> bytes:
+    """DisturbanceEstimate from its 18 values in message order (``DisturbanceObserver.update_values``)."""
+    return enc.encode(stamp_ns, *values, *_NO_WIND, rejected)
+
+
+def state_values_cdr(enc: CdrEncoder, stamp_ns: int, step: int, values: list, rejected: int, late: int) -> bytes:
+    """HeliState from its 14 values in message order (``Plant.state_values``)."""
+    return enc.encode(stamp_ns, step, *values, rejected, late)
 
 
 def state_cdr(enc: CdrEncoder, stamp_ns: int, step: int, s: dict, rejected: int, late: int) -> bytes:

@@ -17,7 +17,7 @@ from heli_ft_control.config import model_from, observer_config_from
 from heli_ft_control.control.observer import DisturbanceObserver
 from heli_ft_control.ros.common import INPUT_RANGE, HeliNode, StateInput, run_node
 from heli_ft_control.ros.qos import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
-from heli_ft_control.ros.conversions import (CdrEncoder, CdrReader, check_values, estimate_cdr,
+from heli_ft_control.ros.conversions import (CdrEncoder, CdrReader, check_values, estimate_values_cdr,
                                              state_arrays_from_values)
 from heli_ft_control.stamps import step_of_ns
 
@@ -38,7 +38,7 @@ class ObserverNode(StateInput, HeliNode):
         self._cdr = CdrEncoder("heli_msgs/msg/DisturbanceEstimate", "ned")
         # load the compiled kernel before the run, not at its first step: a throwaway observer
         z = np.zeros(3)
-        DisturbanceObserver(model_from(self.values), observer_config_from(self.values)).update_arrays(
+        DisturbanceObserver(model_from(self.values), observer_config_from(self.values)).update_values(
             z, z, z, np.zeros(4), self.dt)
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_SUB_QOS, raw=True)
@@ -68,8 +68,8 @@ class ObserverNode(StateInput, HeliNode):
                 u_prev = (0.0, 0.0, 0.0, 0.0)
             self.last_cmd = u_prev
             _, velocity, euler, omega = state_arrays_from_values(self.states.pop(k))
-            est = self.observer.update_arrays(velocity, euler, omega, np.asarray(u_prev), self.dt)
-            self.pub.publish(estimate_cdr(self._cdr, k * self._dt_ns, est, self.rejected))
+            est = self.observer.update_values(velocity, euler, omega, np.asarray(u_prev), self.dt)
+            self.pub.publish(estimate_values_cdr(self._cdr, k * self._dt_ns, est, self.rejected))
             self.next_k += 1
             if self.cmds:
                 for old in [j for j in self.cmds if j < k - 1]:

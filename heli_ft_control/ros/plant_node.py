@@ -26,7 +26,7 @@ from heli_ft_control.config import plant_config_from
 from heli_ft_control.ros.common import STOP, HeliNode, finite, run_node, running, spin_once
 from heli_ft_control.ros.qos import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
 from heli_ft_control.stamps import step_of_ns
-from heli_ft_control.ros.conversions import CdrEncoder, CdrReader, check_values, estimate_cdr, state_cdr
+from heli_ft_control.ros.conversions import CdrEncoder, CdrReader, check_values, estimate_cdr, state_values_cdr
 
 EXIT_DIVERGED = 3
 EXIT_FAILED = 4
@@ -67,7 +67,7 @@ class PlantNode(HeliNode):
         # "Speed of the graph"): a throwaway plant of the same configuration, one step
         warm = Plant(self.plant.config, v["seed"], 2 * self.dt)
         warm.step(self.last_valid, self.dt)
-        state_cdr(self._state_cdr, 0, 0, warm.state_arrays(), 0, 0)
+        state_values_cdr(self._state_cdr, 0, 0, warm.state_values(), 0, 0)
         estimate_cdr(self._truth_cdr, 0, warm.truth(), 0)
 
     # ------------------------------------------------------------------ inputs
@@ -96,7 +96,8 @@ class PlantNode(HeliNode):
         observer and the controller wait for it); the truth is brought up to date after it
         is out, and /clock goes last (docs/GRAPH.md, "Speed of the graph")."""
         t_ns = k * self._dt_ns
-        self.state_pub.publish(state_cdr(self._state_cdr, t_ns, k, self.plant.state_arrays(), self.rejected, self.late))
+        self.state_pub.publish(state_values_cdr(self._state_cdr, t_ns, k, self.plant.state_values(), self.rejected,
+                                                self.late))
         if k:
             self.plant.update_truth(self.dt)
         self.truth_pub.publish(estimate_cdr(self._truth_cdr, t_ns, self.plant.truth(), self.rejected))
@@ -119,9 +120,12 @@ class PlantNode(HeliNode):
         deadline = time.monotonic() + self.timeout
         delay = self.values["start_delay"]
         while running():
-            state_readers = len([p for p in self.peers if p in ("reference", "observer", "controller", "recorder")])
+            # the reference reads /clock, the others the state (the recorder both)
+            state_readers = len([p for p in self.peers if p in ("observer", "controller", "recorder")])
+            clock_readers = len([p for p in self.peers if p in ("reference", "recorder")])
             have = (all(p in self.ready for p in self.peers)
                     and self.state_pub.get_subscription_count() >= state_readers
+                    and self.clock_pub.get_subscription_count() >= clock_readers
                     and ("recorder" not in self.peers or self.truth_pub.get_subscription_count() >= 1))
             if have and delay <= 0:
                 return True

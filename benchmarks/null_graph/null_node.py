@@ -166,13 +166,15 @@ class NullReference(NullNode):
 
 
 class NullObserver(NullNode):
-    """estimate_k once state_k and u_{k-1} are in (matched by stamp)."""
+    """As the real observer in lockstep: estimate_0 on state_0, estimate_k (k >= 1) once
+    state_{k-1} and u_{k-1} are in (matched by stamp), without waiting for state_k."""
 
     def __init__(self) -> None:
         super().__init__("observer")
         self.states: set[int] = set()
         self.cmds: set[int] = set()
         self.next_k = 0
+        self.measured = -1
         self.est = Template(DisturbanceEstimate(), self.dtn)
         self.pub = self.create_publisher(DisturbanceEstimate, topics.ESTIMATE, LOCKSTEP_QOS)
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
@@ -188,9 +190,18 @@ class NullObserver(NullNode):
         self.process()
 
     def process(self) -> None:
-        while self.next_k in self.states and (self.next_k == 0 or self.next_k - 1 in self.cmds):
+        while True:
             k = self.next_k
-            self.states.discard(k)
+            if self.measured == k - 2 or k == 0:        # take in state_{k-1} (state_0 for k = 0)
+                j = max(k - 1, 0)
+                if j not in self.states:
+                    return
+                self.states.discard(j)
+                self.measured = j
+                if k > 0:
+                    continue
+            elif k > self.n_steps or k - 1 not in self.cmds:
+                return
             self.cmds.discard(k - 1)
             self.pub.publish(self.est.at(k))
             self.next_k += 1

@@ -60,30 +60,46 @@ def hosmdo_step(z, k, x, f, dt):
 
 
 @kernel
-def observer_step(z, k, prev, started, V, euler, omega, u_prev, dt, air):
-    """Step k of the force and moment HOSMDOs (channels 0-2 force, earth; 3-5 moment, body).
+def observer_predict(z, k, prev, u_prev, dt, air):
+    """The integration of step k (once started): z from t_{k-1} to t_k with the model at
+    ``prev`` = [V, Theta, omega] of step k-1 and u_prev = u_{k-1}. It needs nothing of
+    state_k, so the observer node runs it as soon as u_{k-1} is in."""
+    Vp = (prev[0], prev[1], prev[2])
+    Wp = (prev[6], prev[7], prev[8])
+    fF = translational_accel(air, rotation(prev[3], prev[4], prev[5]), Vp, u_prev[0])
+    fM = angular_accel(air, Wp, (u_prev[0], u_prev[1], u_prev[2], u_prev[3]))
+    x = np.array([Vp[0], Vp[1], Vp[2], Wp[0], Wp[1], Wp[2]])
+    f = np.array([fF[0], fF[1], fF[2], fM[0], fM[1], fM[2]])
+    hosmdo_step(z, k, x, f, dt)
 
-    ``prev`` (9) holds [V, Theta, omega] of step k-1; u_prev = u_{k-1} was applied over
-    [t_{k-1}, t_k]. The first step (``started`` false) only sets z0 = [V, omega]. The
-    estimate of step k is z[1:4]. Returns true (started)."""
+
+@kernel
+def observer_measure(z, prev, started, V, euler, omega):
+    """The measurement of step k into ``prev``; the first one (``started`` false) also sets
+    z0 = [V, omega] and zero estimates. Returns true (started)."""
     if not started:
         z[:, :] = 0.0
         for i in range(3):
             z[0, i] = V[i]
             z[0, 3 + i] = omega[i]
-    else:
-        Vp = (prev[0], prev[1], prev[2])
-        Wp = (prev[6], prev[7], prev[8])
-        fF = translational_accel(air, rotation(prev[3], prev[4], prev[5]), Vp, u_prev[0])
-        fM = angular_accel(air, Wp, (u_prev[0], u_prev[1], u_prev[2], u_prev[3]))
-        x = np.array([Vp[0], Vp[1], Vp[2], Wp[0], Wp[1], Wp[2]])
-        f = np.array([fF[0], fF[1], fF[2], fM[0], fM[1], fM[2]])
-        hosmdo_step(z, k, x, f, dt)
     for i in range(3):
         prev[i] = V[i]
         prev[3 + i] = euler[i]
         prev[6 + i] = omega[i]
     return True
+
+
+@kernel
+def observer_step(z, k, prev, started, V, euler, omega, u_prev, dt, air):
+    """Step k of the force and moment HOSMDOs (channels 0-2 force, earth; 3-5 moment, body).
+
+    ``prev`` (9) holds [V, Theta, omega] of step k-1; u_prev = u_{k-1} was applied over
+    [t_{k-1}, t_k]. The first step (``started`` false) only sets z0 = [V, omega]. The
+    estimate of step k is z[1:4]. Returns true (started). The same as
+    ``observer_predict`` (once started) followed by ``observer_measure``."""
+    if started:
+        observer_predict(z, k, prev, u_prev, dt, air)
+    return observer_measure(z, prev, started, V, euler, omega)
 
 
 @dataclass
@@ -155,11 +171,34 @@ class DisturbanceObserver:
         """Estimate at step k from state_k (a VehicleState) and u_{k-1}."""
         return self.update_arrays(state.velocity, state.euler, state.omega, u_prev, dt)
 
+    def measure(self, velocity, euler, omega) -> None:
+        """Take in the measurement of step k (V, Theta, omega of state_k). With
+        :meth:`predict_values` this is :meth:`update_arrays` in two halves, so that the
+        estimate of step k+1 can be made as soon as u_k is known: ``update(state_k, u_{k-1})``
+        == ``predict_values(u_{k-1})`` (from step 1 on) then ``measure(state_k)``."""
+        f64 = np.asarray
+        self._started = observer_measure(self.z, self._prev, self._started, f64(velocity, dtype=float),
+                                         f64(euler, dtype=float), f64(omega, dtype=float))
+
+    def predict_values(self, u_prev, dt: float | None = None) -> list[float]:
+        """The estimate of step k+1 from the last measurement (step k) and u_prev = u_k, as
+        the 18 values of the DisturbanceEstimate message."""
+        if not self._started:
+            raise RuntimeError("predict_values before the first measure")
+        dt = self.dt if dt is None else dt
+        observer_predict(self.z, self.gains, self._prev, np.asarray(u_prev, dtype=float), float(dt),
+                         self.model.airframe)
+        return self.values()
+
+    def values(self) -> list[float]:
+        """The current estimate as the 18 values of the DisturbanceEstimate message."""
+        return self.z.ravel()[_Z_TO_MESSAGE].tolist()
+
     def update_values(self, velocity, euler, omega, u_prev, dt: float | None = None) -> list[float]:
         """``update_arrays``, returning the 18 estimate values in the DisturbanceEstimate
         message's order (what the observer node publishes; no intermediate objects)."""
         self.update_arrays(velocity, euler, omega, u_prev, dt, result=False)
-        return self.z.ravel()[_Z_TO_MESSAGE].tolist()
+        return self.values()
 
     def update_arrays(self, velocity, euler, omega, u_prev, dt: float | None = None,
                       result: bool = True) -> DisturbanceEstimateValue:

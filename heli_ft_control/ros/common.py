@@ -132,9 +132,13 @@ class StateInput:
         bad = check_values(vals[STATE_CHECKED], INPUT_RANGE)
         if bad is not None:
             self.reject(f"state of step {k}: {bad}")
-        elif k >= self.next_k and k not in self.states:
+        elif k >= self.first_wanted_state() and k not in self.states:
             self.states[k] = self.keep_state(vals)
             self.process()
+
+    def first_wanted_state(self) -> int:
+        """The lowest step whose state the node still needs (older ones are dropped)."""
+        return self.next_k
 
     def keep_state(self, vals: tuple):
         """What ``states`` keeps of an accepted state (its unpacked values; a node that waits

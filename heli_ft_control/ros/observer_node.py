@@ -1,9 +1,14 @@
 """``observer`` node: the HOSMDO on /heli/state and /heli/actuator_cmd -> /heli/disturbance/estimate.
 
-Step k needs state_k and the command u_{k-1} applied over the last interval (matched by
-stamp); in real-time mode a missing u_{k-1} is replaced by the last command received.
-Inputs are read raw and kept as unpacked tuples until their step is processed; the
-estimate goes out as raw CDR (docs/GRAPH.md, "Speed of the graph").
+The estimate of step k integrates the observer over [t_{k-1}, t_k] with the model at
+state_{k-1} and the command u_{k-1} applied over that interval (matched by stamp): it
+needs nothing of state_k. In lockstep the node therefore publishes estimate_k as soon as
+u_{k-1} is in (estimate_0 on state_0), while the plant integrates the same interval, and
+takes state_k in afterwards; the observer is off the lockstep's critical path, and every
+estimate is the one the in-process simulation computes (docs/GRAPH.md, "Speed of the
+graph"). In real-time mode estimate_k waits for state_k, and a missing u_{k-1} is replaced
+by the last command received. Inputs are read raw and kept as unpacked tuples until their
+step is processed; the estimate goes out as raw CDR.
 """
 from __future__ import annotations
 
@@ -31,15 +36,19 @@ class ObserverNode(StateInput, HeliNode):
         self.cmds: dict[int, tuple] = {}
         self.last_cmd = (0.0, 0.0, 0.0, 0.0)
         self.next_k = 0
+        self.measured = -1              # the last step whose state the observer took in
+        self.n_steps = int(round(self.values["duration"] / self.dt))
         self.pub = self.create_publisher(DisturbanceEstimate, topics.ESTIMATE, LOCKSTEP_QOS)
         self._dt_ns = self.dt_ns
         self._read_state = CdrReader("heli_msgs/msg/HeliState")
         self._read_cmd = CdrReader("heli_msgs/msg/ActuatorCommand")
         self._cdr = CdrEncoder("heli_msgs/msg/DisturbanceEstimate", "ned")
-        # load the compiled kernel before the run, not at its first step: a throwaway observer
+        # load the compiled kernels before the run, not at its first step: a throwaway observer
         z = np.zeros(3)
-        DisturbanceObserver(model_from(self.values), observer_config_from(self.values)).update_values(
-            z, z, z, np.zeros(4), self.dt)
+        warm = DisturbanceObserver(model_from(self.values), observer_config_from(self.values))
+        warm.measure(z, z, z)
+        warm.predict_values((0.0, 0.0, 0.0, 0.0), self.dt)
+        warm.update_values(z, z, z, np.zeros(4), self.dt)
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_SUB_QOS, raw=True)
         self.ready_when([self.pub], [topics.STATE])
@@ -54,27 +63,59 @@ class ObserverNode(StateInput, HeliNode):
             self.cmds[k] = u
             self.process()
 
+    def first_wanted_state(self) -> int:
+        return self.next_k if self.realtime else self.measured + 1
+
     def process(self) -> None:
+        if self.realtime:
+            self._process_realtime()
+            return
+        while True:
+            k = self.next_k                 # the estimate to publish next
+            if self.measured == k - 2:      # state_{k-1} still to take in
+                vals = self.states.pop(k - 1, None)
+                if vals is None:
+                    return
+                _, velocity, euler, omega = state_arrays_from_values(vals)
+                self.observer.measure(velocity, euler, omega)
+                self.measured = k - 1
+            elif k == 0:                    # estimate_0: the first measurement's (zero)
+                vals = self.states.pop(0, None)
+                if vals is None:
+                    return
+                _, velocity, euler, omega = state_arrays_from_values(vals)
+                self.observer.measure(velocity, euler, omega)
+                self.measured = 0
+                self._publish(0, self.observer.values())
+            elif k > self.n_steps:          # the run has N + 1 steps: no estimate after t_N
+                return
+            else:                           # estimate_k from state_{k-1} (taken in) and u_{k-1}
+                u_prev = self.cmds.pop(k - 1, None)
+                if u_prev is None:
+                    return
+                self._publish(k, self.observer.predict_values(u_prev, self.dt))
+                if self.cmds:
+                    for old in [j for j in self.cmds if j < k - 1]:
+                        del self.cmds[old]
+
+    def _publish(self, k: int, values: list) -> None:
+        self.pub.publish(estimate_values_cdr(self._cdr, k * self._dt_ns, values, self.rejected))
+        self.next_k = k + 1
+
+    def _process_realtime(self) -> None:
         while self.next_k in self.states:
             k = self.next_k
             if k > 0:
-                if (k - 1) in self.cmds:
-                    u_prev = self.cmds.pop(k - 1)
-                elif self.realtime:
-                    u_prev = self.last_cmd
-                else:
-                    return          # lockstep: wait for u_{k-1}
+                u_prev = self.cmds.pop(k - 1, self.last_cmd)
             else:
                 u_prev = (0.0, 0.0, 0.0, 0.0)
             self.last_cmd = u_prev
             _, velocity, euler, omega = state_arrays_from_values(self.states.pop(k))
             est = self.observer.update_values(velocity, euler, omega, np.asarray(u_prev), self.dt)
-            self.pub.publish(estimate_values_cdr(self._cdr, k * self._dt_ns, est, self.rejected))
-            self.next_k += 1
+            self._publish(k, est)
             if self.cmds:
                 for old in [j for j in self.cmds if j < k - 1]:
                     del self.cmds[old]
-
 
 def main(args=None) -> int:
     return run_node(ObserverNode, "observer", args)

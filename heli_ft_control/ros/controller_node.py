@@ -48,7 +48,7 @@ class ControllerNode(StateInput, HeliNode):
             raise ConfigError(f"parameter 'plugin': {self.plugin!r} failed to reset: {type(exc).__name__}: {exc}") from None
         self.states: dict[int, tuple] = {}
         self.refs: dict[int, tuple] = {}
-        self.ests: dict[int, tuple] = {}
+        self.ests: dict[int, object] = {}
         self.next_k = 0
         self.tripped = False
         self.cmd_pub = self.create_publisher(ActuatorCommand, topics.COMMAND, LOCKSTEP_QOS)
@@ -104,7 +104,8 @@ class ControllerNode(StateInput, HeliNode):
         if bad is not None:
             self.reject(f"disturbance estimate of step {k}: {bad}")
         elif k >= self.next_k:
-            self.ests.setdefault(k, vals)
+            if k not in self.ests:      # converted as it arrives: the built-in observer sends it before state_k
+                self.ests[k] = estimate_from_values(vals) if self.controller.uses_estimate else None
             self.process()
 
     def process(self) -> None:
@@ -115,8 +116,7 @@ class ControllerNode(StateInput, HeliNode):
             t = k * self.dt
             state = self.states.pop(k)
             ref = self.refs.pop(k)
-            est_v = self.ests.pop(k, None)
-            est = estimate_from_values(est_v) if (need_est and est_v is not None) else None
+            est = self.ests.pop(k, None) if need_est else None
             try:
                 command = self.controller.compute(t, state, ref, est)
             except Diverged as exc:

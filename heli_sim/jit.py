@@ -99,3 +99,20 @@ def kernel(fn=None, *, inline: bool = False):
     if fn is None:
         return lambda f: numba.njit(**options)(f)
     return numba.njit(**options)(fn)
+
+
+def entry_point(dispatcher, *example_args):
+    """The compiled function of kernel ``dispatcher`` for exactly the numba types of
+    ``example_args`` (loaded from the cache like a first call), to be called without numba's
+    per-call dispatch.
+
+    That dispatch types every argument on every call; for a named tuple (the Airframe, the
+    law parameters) that is ~1 µs each, a third of a controller step
+    (``benchmarks/bench_graph.py``'s nodes; docs/GRAPH.md, "Speed of the graph"). The entry
+    point does not check its arguments: the caller must pass, on every call, values of
+    exactly the example's types (same dtypes, dimensions and C-contiguity for arrays).
+    With numba's JIT disabled it is the Python function itself."""
+    compile_ = getattr(dispatcher, "compile", None)
+    if compile_ is None:
+        return dispatcher
+    return compile_(tuple(numba.typeof(a) for a in example_args))

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heli_sim.errors import Diverged
-from heli_sim.jit import kernel
+from heli_sim.jit import entry_point, kernel
 from heli_sim.kinematics import euler_rates, rotation
 from heli_sim.model import HeliModel, angular_accel, translational_accel
 from heli_sim.wind import WindConfig, WindNoise, held_noise
@@ -201,6 +201,7 @@ class Plant:
             h=float(config.integration_step), guard_angle=float(config.guard_angle),
             guard_position=float(config.guard_position))
         self._work = np.zeros((5, N_STATE))
+        self._entries = None
         self.track_truth = True     # keep the truth's second-derivative estimate up to date
         self.reset()
 
@@ -238,8 +239,17 @@ class Plant:
         state first and updates the truth after (docs/GRAPH.md, "Speed of the graph")."""
         n = self.substeps(dt)
         self.last_u = np.array(u, dtype=float)
-        self.t = float(rk4_step(self.s, self.last_u, self.t, n, self.data, self._work))
-        code = guard(self.s, self.data)
+        if self.last_u.shape == (4,) and self.s.shape == (N_STATE,) and self.s.dtype == np.float64:
+            # the compiled functions for exactly these types, without numba's per-call type
+            # dispatch (heli_sim/jit.py entry_point; same machine code as a dispatched call)
+            if self._entries is None:
+                self._entries = (entry_point(rk4_step, self.s, self.last_u, self.t, n, self.data, self._work),
+                                 entry_point(guard, self.s, self.data))
+            rk4, guard_ = self._entries[:2]
+        else:
+            rk4, guard_ = rk4_step, guard
+        self.t = float(rk4(self.s, self.last_u, float(self.t), int(n), self.data, self._work))
+        code = guard_(self.s, self.data)
         if code != OK:
             raise Diverged(self.t, guard_reason(code, self.s))
         if self.track_truth and truth:
@@ -257,7 +267,13 @@ class Plant:
 
     def update_truth(self, dt: float) -> None:
         """The truth at the state just reached (after ``step(u, dt, truth=False)``)."""
-        disturbance_truth(self.s, self.last_u, self.t, self.data, self._truth, self._work[0])
+        args = (self.s, self.last_u, float(self.t), self.data, self._truth, self._work[0])
+        if self._entries is not None and self.last_u.shape == (4,):     # the types step() checked
+            if len(self._entries) == 2:
+                self._entries += (entry_point(disturbance_truth, *args),)
+            self._entries[2](*args)
+        else:
+            disturbance_truth(*args)
         rate = self._truth[6:12]
         if self._have_prev_rate:
             self._truth_accel = (rate - self._prev_rate) / dt

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from heli_sim.errors import Diverged
-from heli_sim.jit import kernel
+from heli_sim.jit import entry_point, kernel
 from heli_sim.kinematics import euler_rates, gyroscopic, rotation, spow
 from heli_sim.model import HeliModel
 
@@ -270,6 +270,7 @@ class TrackingLaw:
         self.thrust = np.array([model.m * model.g, 0.0])      # T_m [N], dT_m [N/s]
         self.diag = np.zeros(N_DIAG)
         self._stepped = False
+        self._entry = None
         self._zero = np.zeros((6, 3))
 
     @property
@@ -284,11 +285,19 @@ class TrackingLaw:
         est = self._zero if estimate is None or not self.uses_estimate else estimate.as_array()
         u = np.zeros(4)
         yaw = np.array([reference.yaw, reference.yaw_rate, reference.yaw_accel], dtype=float)
-        f64 = np.asarray
-        code, value = control_step(self.model.airframe, self.params, float(t), f64(state.position, dtype=float),
-                                   f64(state.velocity, dtype=float), f64(state.euler, dtype=float),
-                                   f64(state.omega, dtype=float), f64(reference.pos, dtype=float), yaw, est,
-                                   self.thrust, self.dt, u, self.diag)
+        c64 = np.ascontiguousarray
+        args = (self.model.airframe, self.params, float(t), c64(state.position, dtype=float),
+                c64(state.velocity, dtype=float), c64(state.euler, dtype=float), c64(state.omega, dtype=float),
+                c64(reference.pos, dtype=float), yaw, c64(est, dtype=float), self.thrust, self.dt, u, self.diag)
+        if (args[3].shape == args[4].shape == args[5].shape == args[6].shape == (3,)
+                and args[7].shape == (5, 3) and args[9].shape == (6, 3)):
+            # the compiled function for these types, without numba's per-call dispatch, which
+            # types the two named tuples on every call (heli_sim/jit.py entry_point)
+            if self._entry is None:
+                self._entry = entry_point(control_step, *args)
+            code, value = self._entry(*args)
+        else:
+            code, value = control_step(*args)
         if code != OK:
             raise Diverged(t, guard_message(code, value, state.euler, self.config.thrust_min))
         self._stepped = True

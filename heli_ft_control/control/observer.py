@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from heli_sim.jit import kernel
+from heli_sim.jit import entry_point, kernel
 from heli_sim.kinematics import rotation, sign, spow
 from heli_sim.model import HeliModel, angular_accel, translational_accel
 
@@ -166,6 +166,7 @@ class DisturbanceObserver:
         self.z = np.zeros((4, 6))
         self._prev = np.zeros(9)
         self._started = False
+        self._predict = None
 
     def update(self, state, u_prev, dt: float | None = None) -> DisturbanceEstimateValue:
         """Estimate at step k from state_k (a VehicleState) and u_{k-1}."""
@@ -186,8 +187,15 @@ class DisturbanceObserver:
         if not self._started:
             raise RuntimeError("predict_values before the first measure")
         dt = self.dt if dt is None else dt
-        observer_predict(self.z, self.gains, self._prev, np.asarray(u_prev, dtype=float), float(dt),
-                         self.model.airframe)
+        args = (self.z, self.gains, self._prev, np.ascontiguousarray(u_prev, dtype=float), float(dt),
+                self.model.airframe)
+        if args[3].shape == (4,):
+            # without numba's per-call dispatch, which types the Airframe tuple every call
+            if self._predict is None:
+                self._predict = entry_point(observer_predict, *args)
+            self._predict(*args)
+        else:
+            observer_predict(*args)
         return self.values()
 
     def values(self) -> list[float]:

@@ -112,3 +112,25 @@ def test_renice_threads_lowers_every_thread():
     base = os.getpriority(os.PRIO_PROCESS, 0)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == str([min(19, base + 3)])
+
+
+def test_diagnostics_from_the_array_are_the_bytes_of_the_dict_path():
+    pytest.importorskip("rclpy")
+    from heli_ft_control.config import controller_config_from
+    from heli_ft_control.control.plugins import load_controller
+    from heli_ft_control.ros import conversions as cv
+    from heli_ft_control.records import VehicleState
+    v = _defaults("controller")
+    enc = cv.CdrEncoder("heli_msgs/msg/ControllerDiagnostics", "ned", {"guard_reason": ""})
+    states, _ = _flight(60)
+    for mode in ("ft_do", "ft", "bs"):
+        law = load_controller(mode)
+        law.reset(model_from(v), controller_config_from(v), DT)
+        ref = cv.reference_from_values(tuple(np.linspace(0.1, 1.8, 18)), 0.0)
+        est = cv.estimate_from_values(tuple(np.linspace(-0.3, 0.3, 18)))
+        for k, s in enumerate(states):
+            law.compute(k * DT, VehicleState(s["position"], s["velocity"], s["euler"], s["angular_velocity"]),
+                        ref, est)
+            assert (cv.diagnostics_array_cdr(enc, k * 5_000_000, law.mode_code, law.diag, 3)
+                    == cv.diagnostics_cdr(enc, k * 5_000_000, law.mode_code, law.diagnostics, 3))
+        assert any(law.diag)                                        # not all zeros

@@ -21,7 +21,7 @@ from heli_sim.errors import Diverged
 from heli_ft_control import topics
 from heli_ft_control.config import controller_config_from, model_from
 from heli_ft_control.errors import ConfigError
-from heli_ft_control.control.controllers import MODE_CODES
+from heli_ft_control.control.controllers import MODE_CODES, TrackingLaw
 from heli_ft_control.control.observer import DisturbanceEstimateValue
 from heli_ft_control.control.reference import ReferenceSample
 from heli_ft_control.control.plugins import load_controller
@@ -29,8 +29,8 @@ from heli_ft_control.records import VehicleState
 from heli_ft_control.ros.common import INPUT_RANGE, HeliNode, StateInput, run_node
 from heli_ft_control.ros.qos import LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
 from heli_ft_control.ros.conversions import (ESTIMATE_CHECKED, CdrEncoder, CdrReader, check_values,
-                                             command_cdr, diagnostics_cdr, estimate_from_values, reference_from_values,
-                                             state_arrays_from_values)
+                                             command_cdr, diagnostics_array_cdr, diagnostics_cdr, estimate_from_values,
+                                             reference_from_values, state_arrays_from_values)
 from heli_ft_control.stamps import step_of_ns
 
 
@@ -56,6 +56,7 @@ class ControllerNode(StateInput, HeliNode):
         self.guard_pub = self.create_publisher(RunStatus, topics.GUARD, LATCHED_QOS)
         self._dt_ns = self.dt_ns
         self._mode_code = 255 if self.plugin else MODE_CODES[self.mode]
+        self._builtin = isinstance(self.controller, TrackingLaw)
         self._read_state = CdrReader("heli_msgs/msg/HeliState")
         self._read_ref = CdrReader("heli_msgs/msg/TrajectoryReference")
         self._read_est = CdrReader("heli_msgs/msg/DisturbanceEstimate")
@@ -136,10 +137,15 @@ class ControllerNode(StateInput, HeliNode):
                 return
             t_ns = k * self._dt_ns
             self.cmd_pub.publish(command_cdr(self._cmd_cdr, t_ns, command))
-            diag_values = getattr(self.controller, "diagnostics", None)
-            if not (isinstance(diag_values, dict) and "e1" in diag_values):
-                diag_values = None        # a plugin without the built-in laws' diagnostics
-            self.diag_pub.publish(diagnostics_cdr(self._diag_cdr, t_ns, self._mode_code, diag_values, self.rejected))
+            if self._builtin:             # a built-in law: straight from its diagnostics array
+                self.diag_pub.publish(diagnostics_array_cdr(self._diag_cdr, t_ns, self._mode_code,
+                                                            self.controller.diag, self.rejected))
+            else:
+                diag_values = getattr(self.controller, "diagnostics", None)
+                if not (isinstance(diag_values, dict) and "e1" in diag_values):
+                    diag_values = None        # a plugin without the built-in laws' diagnostics
+                self.diag_pub.publish(diagnostics_cdr(self._diag_cdr, t_ns, self._mode_code, diag_values,
+                                                      self.rejected))
             self.next_k += 1
             self.ests.pop(k - 1, None)
 

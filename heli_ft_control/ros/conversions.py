@@ -203,6 +203,13 @@ def diagnostics_cdr(enc: CdrEncoder, stamp_ns: int, mode: int, d: dict | None, r
                       bool(d["saturated"]), False, 1, b"\0", rejected)
 
 
+def diagnostics_array_cdr(enc: CdrEncoder, stamp_ns: int, mode: int, diag, rejected: int) -> bytes:
+    """``diagnostics_cdr`` from a built-in law's diagnostics array (``controllers.DIAGNOSTICS``,
+    the message's field order), without building the dict: the same bytes."""
+    v = diag.tolist()
+    return enc.encode(stamp_ns, mode, *v[:-1], bool(v[-1]), False, 1, b"\0", rejected)
+
+
 # ---------------------------------------------------------------- message objects (tools, plugins)
 
 

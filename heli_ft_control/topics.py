@@ -22,7 +22,10 @@ STATUS = "/heli/status"
 GUARD = "/heli/controller/guard"
 READY = "/heli/ready"
 
-LOCKSTEP_DEPTH = 1000
+# history of every lockstep publisher and subscription: a reader may fall this many steps
+# behind (the recorder, stopped or starved for ~3 s of the graph at full speed) and still get
+# every message (tested with a SIGSTOPped recorder)
+LOCKSTEP_DEPTH = 4000
 
 # topic -> ROS type, for the recorder and the bag readers
 RECORDED = {

@@ -110,8 +110,9 @@ def entry_point(dispatcher, *example_args):
     law parameters) that is ~1 µs each, a third of a controller step
     (``benchmarks/bench_graph.py``'s nodes; docs/GRAPH.md, "Speed of the graph"). The entry
     point does not check its arguments: the caller must pass, on every call, values of
-    exactly the example's types (same dtypes, dimensions and C-contiguity for arrays).
-    With numba's JIT disabled it is the Python function itself."""
+    exactly the example's types (same dtypes, dimensions and C-contiguity for arrays; a
+    read-only array where the example was writable is safe only for an input the kernel
+    does not write). With numba's JIT disabled it is the Python function itself."""
     compile_ = getattr(dispatcher, "compile", None)
     if compile_ is None:
         return dispatcher

@@ -253,3 +253,43 @@ def test_recorder_closes_the_bag_when_the_last_step_is_in(tmp_path, graph_env):
     assert "bag closed (all 201 steps of 7 topics recorded)" in log, log
     r = read_run(batch_of(tmp_path / "bags") / "bs")
     assert r.status == "finished" and not r.recovery and len(r.step) == 201
+
+
+@pytest.mark.graph
+def test_a_recorder_stopped_for_seconds_still_records_every_step(tmp_path, graph_env):
+    """SIGSTOP the recorder (every thread, DDS's too) for 1 s in mid-run, more than the 1000
+    steps the histories held before the graph got faster: its reliable readers are repaired
+    from the publishers' histories (LOCKSTEP_DEPTH steps) once it goes on, and sil's own
+    check finds the finished run's bag complete."""
+    duration = 10.0
+    cfg = short_config(tmp_path, seed=1, duration=duration)
+    proc = start_sil(["--controller", "ft_do", "--config", str(cfg), "--out", str(tmp_path / "bags")], graph_env)
+    stopped = None
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and stopped is None:
+            time.sleep(0.05)
+            if list((tmp_path / "bags").glob("*/ft_do/*.mcap")):
+                pids = node_pids("recorder", graph_env["ROS_DOMAIN_ID"])
+                if pids:
+                    time.sleep(0.5)                         # into the run (the plant waits for the recorder)
+                    os.kill(pids[0], signal.SIGSTOP)
+                    stopped = pids[0]
+        assert stopped is not None, "the run did not get going"
+        time.sleep(1.0)
+        os.kill(stopped, signal.SIGCONT)
+        out, _ = proc.communicate(timeout=120)
+    finally:
+        if stopped is not None:
+            try:
+                os.kill(stopped, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, out
+    n = int(round(duration / load_run_config(cfg).control_period)) + 1
+    counts = read_run(next((tmp_path / "bags").glob("*/ft_do"))).counts
+    assert all(counts[t] == n for t in topics.PER_STEP if t in counts), counts
+    assert counts[topics.STATE] == n

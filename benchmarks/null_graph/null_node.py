@@ -290,6 +290,9 @@ class NullRecorder(NullNode):
         if msg.state != RunStatus.RUNNING:
             self.final = True
 
+    def on_exit(self) -> None:
+        self.inbox.destroy()
+
     def _check_end(self) -> None:
         if self.final and not self.done and time.monotonic() - self.last_msg > self.values["idle_timeout"]:
             self.done = True

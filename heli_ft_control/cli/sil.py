@@ -280,7 +280,11 @@ def live_feed(args, params: Path) -> str | None:
     temporary folder (socket paths are limited to ~100 bytes), removed after the run."""
     if args.foxglove is None:
         return None
-    path = str(Path(tempfile.mkdtemp(prefix="heli-live-")) / "feed")
+    folder = tempfile.mkdtemp(prefix="heli-live-")
+    if len(folder) > 90 and os.path.isdir("/tmp"):       # a long $TMPDIR: socket paths must be short
+        shutil.rmtree(folder, ignore_errors=True)
+        folder = tempfile.mkdtemp(prefix="heli-live-", dir="/tmp")
+    path = str(Path(folder) / "feed")
     write_param_file(read_param_file(params), {"recorder": {"live_feed": path}}, params)
     return path
 

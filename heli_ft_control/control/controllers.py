@@ -270,6 +270,7 @@ class TrackingLaw:
         self.thrust = np.array([model.m * model.g, 0.0])      # T_m [N], dT_m [N/s]
         self.diag = np.zeros(N_DIAG)
         self._stepped = False
+        self._diagnostics = None
         self._entry = None
         self._zero = np.zeros((6, 3))
 
@@ -278,7 +279,14 @@ class TrackingLaw:
         """The last step's diagnostics ({} before the first). Built when read, from the
         diagnostics array that ``compute`` fills: the controller node reads it after the
         command is out, so building it is off the lockstep's critical path."""
+        if self._diagnostics is not None:
+            return self._diagnostics
         return diagnostics_dict(self.diag, self.mode_code) if self._stepped else {}
+
+    @diagnostics.setter
+    def diagnostics(self, value: dict) -> None:
+        """A subclass may set its own (then read back as set)."""
+        self._diagnostics = value
 
     def compute(self, t: float, state, reference: ReferenceSample,
                 estimate: DisturbanceEstimateValue | None = None) -> Vec:
@@ -289,7 +297,7 @@ class TrackingLaw:
         args = (self.model.airframe, self.params, float(t), c64(state.position, dtype=float),
                 c64(state.velocity, dtype=float), c64(state.euler, dtype=float), c64(state.omega, dtype=float),
                 c64(reference.pos, dtype=float), yaw, c64(est, dtype=float), self.thrust, self.dt, u, self.diag)
-        if (args[3].shape == args[4].shape == args[5].shape == args[6].shape == (3,)
+        if (args[3].shape == args[4].shape == args[5].shape == args[6].shape == yaw.shape == (3,)
                 and args[7].shape == (5, 3) and args[9].shape == (6, 3)):
             # the compiled function for these types, without numba's per-call dispatch, which
             # types the two named tuples on every call (heli_sim/jit.py entry_point)

@@ -12,9 +12,11 @@ Channels (physical coordinates, docs/MODEL.md "HOSMDO"): force x = V (earth), f 
 translational acceleration with the applied collective; moment x = omega (body), f =
 nominal angular acceleration with the applied command. Six independent scalar channels.
 
-``hosmdo_step`` and ``observer_step`` are the compiled kernels; ``DisturbanceObserver``
-(the built-in ``ObserverPlugin``, see ``heli_ft_control.control.plugins``) wraps them for
-the observer node and the Python loop.
+``hosmdo_step`` and ``observer_step`` are the compiled kernels (``observer_step`` is
+``observer_predict``, the integration over the last period, then ``observer_measure``,
+which takes in the new measurement; the observer node calls the two halves separately);
+``DisturbanceObserver`` (the built-in ``ObserverPlugin``, see
+``heli_ft_control.control.plugins``) wraps them for the observer node and the Python loop.
 """
 from __future__ import annotations
 

@@ -56,7 +56,7 @@ class ControllerNode(StateInput, HeliNode):
         self.guard_pub = self.create_publisher(RunStatus, topics.GUARD, LATCHED_QOS)
         self._dt_ns = self.dt_ns
         self._mode_code = 255 if self.plugin else MODE_CODES[self.mode]
-        self._builtin = isinstance(self.controller, TrackingLaw)
+        self._builtin = not self.plugin and isinstance(self.controller, TrackingLaw)   # its diag array is filled
         self._read_state = CdrReader("heli_msgs/msg/HeliState")
         self._read_ref = CdrReader("heli_msgs/msg/TrajectoryReference")
         self._read_est = CdrReader("heli_msgs/msg/DisturbanceEstimate")

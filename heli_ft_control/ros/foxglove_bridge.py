@@ -3,10 +3,10 @@
 foxglove_bridge [--port 8765] [--host 127.0.0.1] [--rate 50] [--feed PATH] [--ros-args ...]
 
 Started by ``sil --foxglove`` on the graph's domain (docs/GRAPH.md, "Live view"). It
-subscribes raw to every recorded topic and forwards the CDR bytes unchanged on ``cdr``
-channels whose schema is the type's ``ros2msg`` definition (Foxglove decodes them like a
-bag), with the message's simulated stamp as log time. From the decoded state and
-reference it also publishes:
+forwards the CDR bytes of the recorded topics unchanged on ``cdr`` channels whose schema
+is the type's ``ros2msg`` definition (Foxglove decodes them like a bag), with the
+message's simulated stamp as log time. From the decoded state and reference it also
+publishes:
 
 - ``/heli/tracking_error`` (JSON): e = P - P_d per axis and its norm [m], by step;
 - ``/tf`` (foxglove.FrameTransforms): ``world`` -> ``ned`` (NED shown z-up), ``ned`` ->
@@ -15,26 +15,25 @@ reference it also publishes:
 - ``/heli/scene`` (foxglove.SceneUpdate): a helicopter body, the flown path and the
   reference path, at most 5 times a second of wall time.
 
-The bridge subscribes to a graph topic only while a client subscribes to a channel made
-from it (the latched status always), so an idle live view costs the graph nothing per
-step; derived channels are computed only while a client subscribes to them. So that the
-live view never holds the graph back (docs/GRAPH.md, "Live view"):
+Derived channels are computed only while a client subscribes to them. So that the live
+view never holds the graph back:
 
-- it *samples* the lockstep topics instead of taking every message: their subscriptions
+- with ``--feed PATH`` (what ``sil --foxglove`` uses) the bridge has no DDS subscription
+  to the lockstep topics at all: the recorder, which takes every message anyway, sends it
+  samples of them over a Unix datagram socket (ros/live_feed.py; the recorder's
+  ``live_feed`` parameter), at most 50 a second per topic, so the live view adds no
+  reader, and no write per step, to the graph;
+- without it (a bridge started by hand) the bridge *samples* the lockstep topics itself,
+  only while a client subscribes to a channel made from them: their subscriptions
   (BEST_EFFORT, keep-last 1; the reference 4, so that the state's own reference is there)
   belong to a second node that no executor spins, and every 1/``--rate`` wall seconds
-  (default 50 Hz) the bridge takes what they hold, i.e. the latest sample of each topic.
-  A message the bridge does not take costs it nothing in Python; what reaches a client is
-  a sample of the run (every value as recorded), the bag has every message;
-- it runs under SCHED_IDLE (else nice 19): only on CPU time the graph leaves idle;
-- with ``--feed PATH`` (what ``sil --foxglove`` uses) it has no DDS subscription to the
-  lockstep topics at all: the recorder, which takes every message anyway, sends it samples
-  of them over a Unix datagram socket (ros/live_feed.py; the recorder's ``live_feed``
-  parameter), so the live view adds no reader, and no write per step, to the graph.
+  (default 50 Hz) the bridge takes what they hold, i.e. the latest sample of each topic;
+- it runs under SCHED_IDLE (else nice 19): only on CPU time the graph leaves idle.
 
-The run status is subscribed latched and handled as it comes. The bridge reports on
-``/heli/ready`` like the nodes, and ``sil --foxglove`` adds it to the plant's ``wait_for``,
-so the first step is not sent before the bridge's subscriptions are up.
+What reaches a client is a sample of the run (every value as recorded); the bag has
+every message. The run status and the guard are subscribed over DDS, latched, and handled
+as they come. The bridge reports on ``/heli/ready`` like the nodes, and ``sil --foxglove``
+adds it to the plant's ``wait_for``, so the first step is not sent before the bridge is up.
 
 :class:`LiveStream` has no ROS dependency: ``replay BAG --foxglove`` feeds it from a bag.
 """

@@ -1,8 +1,8 @@
 """``plant`` node: the helicopter (heli_sim) and the clock of the graph.
 
-Lockstep (default): at step k publish /clock = t_k, /heli/state and /heli/disturbance/truth
-stamped t_k, then wait (wall-clock timeout ``command_timeout``) for the actuator command
-stamped t_k and integrate to t_{k+1}. Real-time (``realtime: true``): steps are paced by
+Lockstep (default): at step k publish /heli/state, /heli/disturbance/truth (brought up to
+date after the state is out) and /clock = t_k, in that order, then wait (wall-clock
+timeout ``command_timeout``) for the actuator command stamped t_k and integrate to t_{k+1}. Real-time (``realtime: true``): steps are paced by
 the wall clock; a command that has not arrived in time is counted late and the last one
 held. Invalid commands (NaN/Inf, |u| > command_range) are rejected, counted and logged;
 the last valid command is held. /heli/status (latched) reports progress and the end:
@@ -119,13 +119,14 @@ class PlantNode(HeliNode):
     def wait_ready(self, executor) -> bool:
         deadline = time.monotonic() + self.timeout
         delay = self.values["start_delay"]
+        # the reference reads /clock, the others the state (the recorder both)
+        state_readers = len([p for p in self.peers if p in ("observer", "controller", "recorder")])
+        clock_readers = len([p for p in self.peers if p in ("reference", "recorder")])
         while running():
-            # the reference reads /clock, the others the state (the recorder both)
-            state_readers = len([p for p in self.peers if p in ("observer", "controller", "recorder")])
-            clock_readers = len([p for p in self.peers if p in ("reference", "recorder")])
             have = (all(p in self.ready for p in self.peers)
                     and self.state_pub.get_subscription_count() >= state_readers
                     and self.clock_pub.get_subscription_count() >= clock_readers
+                    and self._clock_reader_seen()
                     and ("recorder" not in self.peers or self.truth_pub.get_subscription_count() >= 1))
             if have and delay <= 0:
                 return True
@@ -136,10 +137,23 @@ class PlantNode(HeliNode):
                 return True
             if time.monotonic() > deadline:
                 missing = [p for p in self.peers if p not in self.ready]
-                self.fail(f"start-up: no ready report within {self.timeout:g} s from node(s) {', '.join(missing)}")
+                if missing:
+                    self.fail(f"start-up: no ready report within {self.timeout:g} s from node(s) {', '.join(missing)}")
+                else:
+                    self.fail(f"start-up: every node reported ready, but within {self.timeout:g} s not every reader "
+                              f"matched: /heli/state {self.state_pub.get_subscription_count()} of {state_readers}, "
+                              f"/clock {self.clock_pub.get_subscription_count()} of {clock_readers}"
+                              + ("" if self._clock_reader_seen() else " (no /clock subscription of node 'reference': "
+                                 "the reference paces itself on /clock)"))
                 return False
             spin_once(executor, 0.05)
         return False
+
+    def _clock_reader_seen(self) -> bool:
+        """With the reference among the peers, its own /clock subscription is in the graph (a
+        use_sim_time node's clock reader must not stand in for it in the count)."""
+        return "reference" not in self.peers or any(
+            i.node_name == "reference" for i in self.get_subscriptions_info_by_topic(topics.CLOCK))
 
     def fail(self, reason: str) -> None:
         self.get_logger().error(reason)

@@ -172,6 +172,10 @@ class RecorderNode(HeliNode):
         except Exception:  # noqa: BLE001 - the context may be shut down already; close what we have
             pass
         self.close()
+        try:
+            self.inbox.destroy()    # its node's entities go now, not at the context's finalization
+        except Exception:  # noqa: BLE001
+            pass
 
 
 def main(args=None) -> int:

@@ -145,8 +145,9 @@ SCHEMA: dict[str, list[Param]] = {
            "(empty = none; set by sil --foxglove; docs/GRAPH.md, \"Live view\")"),
         _p("live_rate", 50.0, "Hz", "at most this many live-view samples of each topic per second of wall time",
            0.1, 1000.0),
-        _p("nice", 10, "-", "CPU niceness this node adds to itself at start: it is off the lockstep's critical "
-           "path and yields the CPU to plant, observer and controller (0 = none; docs/GRAPH.md, \"Speed of the graph\")",
+        _p("nice", 5, "-", "CPU niceness this node adds to itself at start: it is off the lockstep's critical "
+           "path and yields the CPU to plant, observer and controller; 5, not 10 as the reference: it must keep up "
+           "(0 = none; docs/GRAPH.md, \"Speed of the graph\")",
            0, 19),
     ],
 }

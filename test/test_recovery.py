@@ -293,3 +293,24 @@ def test_a_recorder_stopped_for_seconds_still_records_every_step(tmp_path, graph
     counts = read_run(next((tmp_path / "bags").glob("*/ft_do"))).counts
     assert all(counts[t] == n for t in topics.PER_STEP if t in counts), counts
     assert counts[topics.STATE] == n
+
+
+@pytest.mark.graph
+def test_a_niced_recorder_keeps_up_with_the_graph_on_a_busy_machine(tmp_path, graph_env):
+    """Two CPU hogs at normal priority on this 2-core machine while a 10 s run goes through the
+    graph: the recorder (nice 5) still records every step of every topic."""
+    import sys
+    cfg = short_config(tmp_path, seed=2, duration=10.0)
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        proc = start_sil(["--controller", "ft_do", "--config", str(cfg), "--out", str(tmp_path / "bags")],
+                         graph_env)
+        out, _ = proc.communicate(timeout=300)
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+    assert proc.returncode == 0, out
+    n = int(round(10.0 / load_run_config(cfg).control_period)) + 1
+    counts = read_run(next((tmp_path / "bags").glob("*/ft_do"))).counts
+    assert all(counts[t] == n for t in topics.PER_STEP if t in counts), counts

@@ -234,12 +234,16 @@ class PlantNode(HeliNode):
         self.exit_code = EXIT_DIVERGED
 
     def on_exit(self) -> None:
-        """Give the last messages time to be acknowledged (up to 2 s, 0.5 s once stopping).
+        """Give the last messages time to be acknowledged (up to ``command_timeout``, 0.5 s
+        once stopping).
 
-        The wait is in 0.1 s slices and ends at the launcher's SIGINT: ``sil`` stops the
-        plant only after the recorder has closed a complete bag, and Fast DDS acknowledges
-        only on its next heartbeat (seconds apart), so an unbroken wait cost every graph ~2 s."""
-        deadline = time.monotonic() + (0.5 if STOP.is_set() else 2.0)
+        Until every reader has acknowledged them, the plant's writers are the only copy of
+        messages that a lagging reader (a recorder on a busy machine) has not received yet:
+        exiting earlier lost the last steps of the plant's topics from the bag. The wait is in
+        0.1 s slices and ends at the launcher's SIGINT: ``sil`` stops the plant only after the
+        recorder has closed a complete bag, and Fast DDS acknowledges only on its next
+        heartbeat (seconds apart), so an unbroken wait cost every graph ~2 s."""
+        deadline = time.monotonic() + (0.5 if STOP.is_set() else max(2.0, self.timeout))
         slice_ = Duration(seconds=0.1)
         pending = [self.state_pub, self.truth_pub, self.status_pub]
         while pending and time.monotonic() < deadline:

@@ -37,6 +37,7 @@ from heli_ft_control.ros.qos import LATCHED_QOS, LOCKSTEP_QOS
 STEP_TOPICS = topics.PER_STEP
 
 TAKE_PERIOD = 0.01      # s of wall time between the recorder's takes of its subscriptions
+REPAIR_WAIT = 3.0       # s a finished run's missing steps may take to be repaired (Fast DDS's default heartbeat)
 INBOX_NODE = "recorder_inbox"   # the recorder's subscriptions belong to this second node
 
 RECORDER_CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
@@ -145,11 +146,16 @@ class RecorderNode(HeliNode):
             self._close_after_run(f"all {self.n_steps + 1} steps of {len(STEP_TOPICS)} topics recorded")
 
     def _check_end(self) -> None:
-        """Safeguard: after the final status, close once the graph has been quiet for idle_timeout."""
+        """Safeguard: after the final status, close once the graph has been quiet for idle_timeout
+        (at least REPAIR_WAIT while a finished run still misses steps: a reader that fell
+        behind gets them repaired on the writers' next heartbeat)."""
+        quiet = self.values["idle_timeout"]
+        if self.final is not None and self.final.state == RunStatus.FINISHED:
+            quiet = max(quiet, REPAIR_WAIT)
         if (self.final is not None and not self.writer.closed
-                and time.monotonic() - self.last_msg > self.values["idle_timeout"]):
+                and time.monotonic() - self.last_msg > quiet):
             short = {t: n for t, n in self.step_counts.items() if n != self.n_steps + 1}
-            self._close_after_run(f"no message for {self.values['idle_timeout']:g} s"
+            self._close_after_run(f"no message for {quiet:g} s"
                                   + (f"; steps recorded: {short}" if short and self.final.state == RunStatus.FINISHED
                                      else ""))
 

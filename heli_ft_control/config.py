@@ -108,7 +108,7 @@ SCHEMA: dict[str, list[Param]] = {
         _p("y_amplitude", 10.0, "m", "figure-8 y amplitude", -1e3, 1e3),
         _p("period", 23.0, "s", "figure-8 period", 0.1, 3600.0),
         _p("smooth_switch", 0.0, "s", "C4 blend-in time of the figure-8 (0 = the paper's step)", 0.0, 100.0),
-        _p("nice", 10, "-", "CPU niceness this node adds to itself at start: it is off the lockstep's critical "
+        _p("nice", 10, "-", "CPU niceness this node adds to itself once it has reported ready: it is off the lockstep's critical "
            "path and yields the CPU to plant, observer and controller (0 = none; docs/GRAPH.md, \"Speed of the graph\")",
            0, 19),
     ],
@@ -145,7 +145,7 @@ SCHEMA: dict[str, list[Param]] = {
            "(empty = none; set by sil --foxglove; docs/GRAPH.md, \"Live view\")"),
         _p("live_rate", 50.0, "Hz", "at most this many live-view samples of each topic per second of wall time",
            0.1, 1000.0),
-        _p("nice", 5, "-", "CPU niceness this node adds to itself at start: it is off the lockstep's critical "
+        _p("nice", 5, "-", "CPU niceness this node adds to itself once it has reported ready: it is off the lockstep's critical "
            "path and yields the CPU to plant, observer and controller; 5, not 10 as the reference: it must keep up "
            "(0 = none; docs/GRAPH.md, \"Speed of the graph\")",
            0, 19),

@@ -38,8 +38,6 @@ class HeliNode(Node):
         self.values = self._declare_and_read(name)
         self.exit_code = 0
         self.rejected = 0
-        if self.values.get("nice"):
-            renice_threads(self.values["nice"])
 
     def _declare_and_read(self, name: str) -> dict[str, Any]:
         values: dict[str, Any] = {}
@@ -87,11 +85,16 @@ class HeliNode(Node):
         return self.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def announce_ready(self) -> None:
-        """Tell the plant (latched /heli/ready) that this node's endpoints are up."""
+        """Tell the plant (latched /heli/ready) that this node's endpoints are up; then lower
+        the node's CPU priority if its ``nice`` parameter says so (only now: during start-up
+        it competes like any node, so that it is not the last of the graph to be ready)."""
         pub = getattr(self, "_ready_pub", None)
         if pub is None:
             pub = self._ready_pub = self.create_publisher(String, topics.READY, LATCHED_QOS)
         pub.publish(String(data=self.get_name()))
+        if self.values.get("nice") and not getattr(self, "_reniced", False):
+            self._reniced = True
+            renice_threads(self.values["nice"])
 
     def ready_when(self, publishers, needed_topics) -> None:
         """Announce ready once every publisher has a subscriber and every needed topic a publisher."""

@@ -234,8 +234,8 @@ class PlantNode(HeliNode):
         self.exit_code = EXIT_DIVERGED
 
     def on_exit(self) -> None:
-        """Give the last messages time to be acknowledged (up to ``command_timeout``, 0.5 s
-        once stopping).
+        """Give the last messages time to be acknowledged (after a finished run up to
+        ``command_timeout``, else 2 s; 0.5 s once stopping).
 
         Until every reader has acknowledged them, the plant's writers are the only copy of
         messages that a lagging reader (a recorder on a busy machine) has not received yet:
@@ -243,7 +243,10 @@ class PlantNode(HeliNode):
         0.1 s slices and ends at the launcher's SIGINT: ``sil`` stops the plant only after the
         recorder has closed a complete bag, and Fast DDS acknowledges only on its next
         heartbeat (seconds apart), so an unbroken wait cost every graph ~2 s."""
-        deadline = time.monotonic() + (0.5 if STOP.is_set() else max(2.0, self.timeout))
+        finished = self.exit_code == 0 and self.k >= self.n_steps
+        # a finished run waits long (its bag must be complete); a failed one 2 s, as before: a
+        # node that died, whose reader never acknowledges, is often why it failed
+        deadline = time.monotonic() + (0.5 if STOP.is_set() else max(2.0, self.timeout) if finished else 2.0)
         slice_ = Duration(seconds=0.1)
         pending = [self.state_pub, self.truth_pub, self.status_pub]
         while pending and time.monotonic() < deadline:

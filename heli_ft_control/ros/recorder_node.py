@@ -150,8 +150,9 @@ class RecorderNode(HeliNode):
         (at least REPAIR_WAIT while a finished run still misses steps: a reader that fell
         behind gets them repaired on the writers' next heartbeat)."""
         quiet = self.values["idle_timeout"]
-        if self.final is not None and self.final.state == RunStatus.FINISHED:
-            quiet = max(quiet, REPAIR_WAIT)
+        if self.final is not None and self.final.state == RunStatus.FINISHED and any(
+                n != self.n_steps + 1 and not (t in topics.OPTIONAL and n == 0) for t, n in self.step_counts.items()):
+            quiet = max(quiet, REPAIR_WAIT)     # a required topic is short: repairs may still come
         if (self.final is not None and not self.writer.closed
                 and time.monotonic() - self.last_msg > quiet):
             short = {t: n for t, n in self.step_counts.items() if n != self.n_steps + 1}

@@ -9,7 +9,7 @@ a core from the critical path of the graph). It paces itself on /clock rather th
 state so that the state, the one message every step waits for, has one reader fewer, and
 the reference's work comes after the observer has its input (docs/GRAPH.md, "Speed of
 the graph"). The clock is read raw (only its stamp is needed); references go out as raw
-CDR. The node also lowers its own CPU priority (parameter ``nice``).
+CDR. Once ready, the node lowers its own CPU priority (parameter ``nice``).
 """
 from __future__ import annotations
 

@@ -188,14 +188,18 @@ def spin_once(executor, timeout_sec: float) -> None:
         raise ExternalShutdownException()
 
 
-def renice_threads(increment: int) -> None:
-    """Add ``increment`` to the niceness of every thread of this process (Python's and the
-    middleware's; threads started later inherit it). Raising niceness needs no privilege."""
+def thread_ids() -> list[int]:
+    """Every thread of this process (Python's and the middleware's); [0] (this one) without /proc."""
     try:
-        tids = [int(t) for t in os.listdir("/proc/self/task")]
+        return [int(t) for t in os.listdir("/proc/self/task")]
     except OSError:
-        tids = [0]
-    for tid in tids:
+        return [0]
+
+
+def renice_threads(increment: int) -> None:
+    """Add ``increment`` to the niceness of every thread of this process (threads started
+    later inherit it). Raising niceness needs no privilege."""
+    for tid in thread_ids():
         try:
             os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + increment))
         except (AttributeError, OSError):

@@ -274,11 +274,8 @@ def lowest_priority() -> None:
     later inherit it) only on CPU time the graph leaves idle: SCHED_IDLE where the OS has
     it, else nice 19. Called once the bridge has reported ready: at start-up it competes
     like any node, so that on a busy machine it is not starved past the plant's timeout."""
-    try:
-        tids = [int(t) for t in os.listdir("/proc/self/task")]
-    except OSError:
-        tids = [0]
-    for tid in tids:
+    from heli_ft_control.ros.common import thread_ids
+    for tid in thread_ids():
         try:
             os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
         except (AttributeError, OSError):

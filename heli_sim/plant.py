@@ -170,6 +170,19 @@ def disturbance_truth(s, u, t, p, out, ds):
     out[13] = p.wind_mean[1] + s[15]
 
 
+@kernel
+def truth_update(s, u, t, p, out, ds, prev_rate, accel, have_prev, dt):
+    """disturbance_truth into out, then the second derivatives (accel, 6) as the backward
+    difference of the analytic first derivative over dt (when a previous rate is known);
+    prev_rate takes the new rate. Plant.update_truth in one call."""
+    disturbance_truth(s, u, t, p, out, ds)
+    if have_prev:
+        for i in range(6):
+            accel[i] = (out[6 + i] - prev_rate[i]) / dt
+    for i in range(6):
+        prev_rate[i] = out[6 + i]
+
+
 def guard_reason(code: int, s) -> str:
     """The message of a plant guard code."""
     if code == NOT_FINITE:
@@ -215,6 +228,7 @@ class Plant:
         self._prev_rate = np.zeros(6)
         self._have_prev_rate = False
         self._truth_accel = np.zeros(6)
+        self._truth_entry = None
 
     def substeps(self, dt: float) -> int:
         """RK4 steps per control period dt; ValueError if dt is not a multiple of h."""
@@ -267,19 +281,37 @@ class Plant:
 
     def update_truth(self, dt: float) -> None:
         """The truth at the state just reached (after ``step(u, dt, truth=False)``)."""
-        args = (self.s, self.last_u, float(self.t), self.data, self._truth, self._work[0])
-        if self._entries is not None and self.last_u.shape == (4,):     # the types step() checked
-            if len(self._entries) == 2:
-                self._entries += (entry_point(disturbance_truth, *args),)
-            self._entries[2](*args)
+        args = (self.s, self.last_u, float(self.t), self.data, self._truth, self._work[0], self._prev_rate,
+                self._truth_accel, self._have_prev_rate, float(dt))
+        if self.last_u.shape == (4,) and self.last_u.dtype == np.float64:
+            if self._truth_entry is None:       # without numba's per-call dispatch (step())
+                self._truth_entry = entry_point(truth_update, *args)
+            self._truth_entry(*args)
         else:
-            disturbance_truth(*args)
-        rate = self._truth[6:12]
-        if self._have_prev_rate:
-            self._truth_accel = (rate - self._prev_rate) / dt
-        self._prev_rate = rate.copy()
+            truth_update(*args)
         self._have_prev_rate = True
         self._truth_t = self.t
+
+    # ------------------------------------------------------------------ compiled callers
+    # The plant node advances the plant in one compiled call per step (raw command in, raw
+    # state out: heli_ft_control/ros/cdr_kernels.py plant_step, the same rk4_step and guard
+    # as step()); these are the pieces of the plant it works on, in place.
+    def kernel_state(self, dt: float) -> tuple:
+        """(s, u, n, data, work): the state vector, the held command (both written in place
+        by a compiled caller), the RK4 substeps of dt, the plant data and the scratch.
+        After the call the caller sets the time with :meth:`advanced`."""
+        return self.s, self.last_u, self.substeps(dt), self.data, self._work
+
+    def advanced(self, t: float) -> None:
+        """The time a compiled caller's integration reached (its truth still to update)."""
+        self.t = float(t)
+
+    def truth_arrays(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(truth N_TRUTH, second derivatives 6) at the current state, without copies (valid
+        until the next step): what :meth:`truth` returns, as its two arrays."""
+        if self._truth_t != self.t:
+            disturbance_truth(self.s, self.last_u, self.t, self.data, self._truth, self._work[0])
+        return self._truth, self._truth_accel
 
     def truth(self) -> dict[str, NDArray[np.float64]]:
         """Ground truth disturbance (DisturbanceEstimate layout). Second derivatives are a

@@ -288,6 +288,18 @@ class TrackingLaw:
         """A subclass may set its own (then read back as set)."""
         self._diagnostics = value
 
+    def compiled_args(self) -> tuple:
+        """(airframe, law parameters, thrust, dt, diag): what a compiled caller passes to
+        ``control_step`` besides the step's inputs; thrust is advanced and diag filled in
+        place, as :meth:`compute` does (the controller node's one-call step,
+        heli_ft_control/ros/cdr_kernels.py ``controller_step``). After a step that succeeded
+        the caller calls :meth:`stepped`."""
+        return self.model.airframe, self.params, self.thrust, self.dt, self.diag
+
+    def stepped(self) -> None:
+        """A compiled caller's step succeeded (``diagnostics`` then reads the array)."""
+        self._stepped = True
+
     def compute(self, t: float, state, reference: ReferenceSample,
                 estimate: DisturbanceEstimateValue | None = None) -> Vec:
         est = self._zero if estimate is None or not self.uses_estimate else estimate.as_array()

@@ -145,6 +145,7 @@ class DisturbanceEstimateValue:
 # z (4, 6) flattened -> the 18 estimate values in message order (force, force_rate,
 # force_accel, moment, moment_rate, moment_accel; each x, y, z)
 _Z_TO_MESSAGE = np.array([r * 6 + c for part in (0, 3) for r in (1, 2, 3) for c in range(part, part + 3)])
+Z_TO_MESSAGE = _Z_TO_MESSAGE      # z.ravel()[Z_TO_MESSAGE]: the 18 estimates in DisturbanceEstimate order
 
 
 class DisturbanceObserver:
@@ -182,6 +183,16 @@ class DisturbanceObserver:
         f64 = np.asarray
         self._started = observer_measure(self.z, self._prev, self._started, f64(velocity, dtype=float),
                                          f64(euler, dtype=float), f64(omega, dtype=float))
+
+    def compiled_args(self) -> tuple:
+        """(z, gains, prev, started, airframe): what a compiled caller passes to
+        ``observer_measure`` / ``observer_predict`` (z and prev are updated in place; the
+        observer node's one-call steps, heli_ft_control/ros/cdr_kernels.py). After a measure
+        the caller reports its result with :meth:`set_started`."""
+        return self.z, self.gains, self._prev, self._started, self.model.airframe
+
+    def set_started(self, started: bool) -> None:
+        self._started = bool(started)
 
     def predict_values(self, u_prev, dt: float | None = None) -> list[float]:
         """The estimate of step k+1 from the last measurement (step k) and u_prev = u_k, as

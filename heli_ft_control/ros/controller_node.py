@@ -21,15 +21,16 @@ from heli_sim.errors import Diverged
 from heli_ft_control import topics
 from heli_ft_control.config import controller_config_from, model_from
 from heli_ft_control.errors import ConfigError
-from heli_ft_control.control.controllers import MODE_CODES, TrackingLaw
+from heli_ft_control.control.controllers import MODE_CODES, TrackingLaw, guard_message
 from heli_ft_control.control.observer import DisturbanceEstimateValue
 from heli_ft_control.control.reference import ReferenceSample
 from heli_ft_control.control.plugins import load_controller
 from heli_ft_control.records import VehicleState
+from heli_ft_control.ros import cdr_kernels as ck
 from heli_ft_control.ros.common import INPUT_RANGE, HeliNode, StateInput, run_node
 from heli_ft_control.ros.qos import LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
 from heli_ft_control.ros.conversions import (ESTIMATE_CHECKED, CdrEncoder, CdrReader, check_values,
-                                             command_cdr, diagnostics_array_cdr, diagnostics_cdr, estimate_from_values,
+                                             command_cdr, diagnostics_cdr, estimate_from_values,
                                              reference_from_values, state_arrays_from_values)
 from heli_ft_control.stamps import step_of_ns
 
@@ -62,7 +63,9 @@ class ControllerNode(StateInput, HeliNode):
         self._read_est = CdrReader("heli_msgs/msg/DisturbanceEstimate")
         self._cmd_cdr = CdrEncoder("heli_msgs/msg/ActuatorCommand", "body")
         self._diag_cdr = CdrEncoder("heli_msgs/msg/ControllerDiagnostics", "ned", {"guard_reason": ""})
-        if not self.plugin:
+        if self._builtin:
+            self._compiled_setup()
+        elif not self.plugin:
             self._warm_up()
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(TrajectoryReference, topics.REFERENCE, self.on_ref, LOCKSTEP_SUB_QOS, raw=True)
@@ -83,11 +86,99 @@ class ControllerNode(StateInput, HeliNode):
         except Diverged:
             pass
 
+    # ------------------------------------------------------------------ a built-in law: one compiled call
+    # per message and per step (ros/cdr_kernels.py; docs/GRAPH.md, "The critical path"): inputs
+    # are checked in place and kept raw; the step decodes them, runs control_step and writes the
+    # command and the diagnostics, which go out as they are.
+    def _compiled_setup(self) -> None:
+        self.wire = ck.ControllerWire(self.controller, self.dt, self._dt_ns, self._mode_code, INPUT_RANGE)
+        self._first_step = True
+        # load the compiled calls before the run, not at its first step (docs/GRAPH.md, "Speed
+        # of the graph"): one step of a throwaway law at hover
+        law = load_controller(self.mode)
+        law.reset(model_from(self.values), controller_config_from(self.values), self.dt)
+        self.wire.warm(law)
+
+    def _take(self, raw: bytes, spec: tuple, what: str):
+        """The step of a raw input checked in place (None: rejected and counted) and its
+        little-endian bytes."""
+        code, k, raw = self.wire.inputs.take(raw, spec)
+        if code == ck.VALID:
+            return k, raw
+        self.reject(f"{what}: {self.wire.inputs.why(code, raw)}" if code == ck.MALFORMED
+                    else f"{what} of step {k}: {self.wire.inputs.why(code, raw)}")
+        return None, raw
+
+    def _on_state_raw(self, raw: bytes) -> None:
+        k, raw = self._take(raw, ck.STATE_IN, "state")
+        if k is not None and k >= self.next_k and k not in self.states:
+            self.states[k] = raw
+            self._process_raw()
+
+    def _on_ref_raw(self, raw: bytes) -> None:
+        k, raw = self._take(raw, ck.REFERENCE_IN, "reference")
+        if k is not None and k >= self.next_k:
+            if k not in self.refs:
+                self.refs[k] = raw
+            self._process_raw()
+
+    def _on_est_raw(self, raw: bytes) -> None:
+        k, raw = self._take(raw, ck.ESTIMATE_IN, "disturbance estimate")
+        if k is not None and k >= self.next_k:
+            if k not in self.ests:
+                self.ests[k] = raw
+            self._process_raw()
+
+    def _process_raw(self) -> None:
+        need_est = self.controller.uses_estimate
+        while (not self.tripped and self.next_k in self.states and self.next_k in self.refs
+               and (not need_est or self.next_k in self.ests)):
+            k = self.next_k
+            code, value = self.wire.step(k, self.states.pop(k), self.refs.pop(k),
+                                         self.ests.pop(k) if need_est else ck.EMPTY, self.rejected)
+            if code != 0:
+                self._trip(k, guard_message(code, value, self.wire.euler(), self.controller.config.thrust_min))
+                return
+            self.cmd_pub.publish(self.wire.cmd_out.bytes())
+            self.diag_pub.publish(self.wire.diag_out.bytes())
+            if self._first_step:
+                self._first_step = False
+                self.controller.stepped()
+            self.next_k += 1
+            self.ests.pop(k - 1, None)
+
+    def _trip(self, k: int, reason: str) -> None:
+        """A guard fired at step k: diagnostics with the reason, DIVERGED on the guard topic, no command."""
+        t = k * self.dt
+        self.tripped = True
+        diag = ControllerDiagnostics()
+        self.stamp_of(k, diag.header.stamp)
+        diag.header.frame_id = "ned"
+        diag.mode = self._mode_code
+        diag.guard_tripped = True
+        diag.guard_reason = reason
+        diag.rejected_inputs = self.rejected
+        self.diag_pub.publish(diag)
+        guard = RunStatus(state=RunStatus.DIVERGED, reason=reason, step=k, sim_time=t)
+        self.stamp_of(k, guard.header.stamp)
+        self.guard_pub.publish(guard)
+        self.get_logger().error(str(Diverged(t, reason)))
+
+    # ------------------------------------------------------------------ a plugin: the general path
+    def on_state(self, raw: bytes) -> None:
+        if self._builtin:
+            self._on_state_raw(raw)
+        else:
+            StateInput.on_state(self, raw)
+
     def keep_state(self, vals: tuple) -> VehicleState:
         # converted when it arrives: under ft_do the estimate of the step comes after it
         return VehicleState(*state_arrays_from_values(vals))
 
     def on_ref(self, raw: bytes) -> None:
+        if self._builtin:
+            self._on_ref_raw(raw)
+            return
         stamp, vals = self._read_ref.read(raw)
         k = step_of_ns(stamp, self._dt_ns)
         bad = check_values(vals, INPUT_RANGE)
@@ -99,6 +190,9 @@ class ControllerNode(StateInput, HeliNode):
             self.process()
 
     def on_est(self, raw: bytes) -> None:
+        if self._builtin:
+            self._on_est_raw(raw)
+            return
         stamp, vals = self._read_est.read(raw)
         k = step_of_ns(stamp, self._dt_ns)
         bad = check_values(vals[ESTIMATE_CHECKED], INPUT_RANGE)
@@ -121,31 +215,15 @@ class ControllerNode(StateInput, HeliNode):
             try:
                 command = self.controller.compute(t, state, ref, est)
             except Diverged as exc:
-                self.tripped = True
-                diag = ControllerDiagnostics()
-                self.stamp_of(k, diag.header.stamp)
-                diag.header.frame_id = "ned"
-                diag.mode = self._mode_code
-                diag.guard_tripped = True
-                diag.guard_reason = exc.reason
-                diag.rejected_inputs = self.rejected
-                self.diag_pub.publish(diag)
-                guard = RunStatus(state=RunStatus.DIVERGED, reason=exc.reason, step=k, sim_time=t)
-                self.stamp_of(k, guard.header.stamp)
-                self.guard_pub.publish(guard)
-                self.get_logger().error(str(exc))
+                self._trip(k, exc.reason)
                 return
             t_ns = k * self._dt_ns
             self.cmd_pub.publish(command_cdr(self._cmd_cdr, t_ns, command))
-            if self._builtin:             # a built-in law: straight from its diagnostics array
-                self.diag_pub.publish(diagnostics_array_cdr(self._diag_cdr, t_ns, self._mode_code,
-                                                            self.controller.diag, self.rejected))
-            else:
-                diag_values = getattr(self.controller, "diagnostics", None)
-                if not (isinstance(diag_values, dict) and "e1" in diag_values):
-                    diag_values = None        # a plugin without the built-in laws' diagnostics
-                self.diag_pub.publish(diagnostics_cdr(self._diag_cdr, t_ns, self._mode_code, diag_values,
-                                                      self.rejected))
+            diag_values = getattr(self.controller, "diagnostics", None)
+            if not (isinstance(diag_values, dict) and "e1" in diag_values):
+                diag_values = None        # a plugin without the built-in laws' diagnostics
+            self.diag_pub.publish(diagnostics_cdr(self._diag_cdr, t_ns, self._mode_code, diag_values,
+                                                  self.rejected))
             self.next_k += 1
             self.ests.pop(k - 1, None)
 

@@ -20,6 +20,7 @@ from heli_msgs.msg import ActuatorCommand, DisturbanceEstimate, HeliState
 from heli_ft_control import topics
 from heli_ft_control.config import model_from, observer_config_from
 from heli_ft_control.control.observer import DisturbanceObserver
+from heli_ft_control.ros import cdr_kernels as ck
 from heli_ft_control.ros.common import INPUT_RANGE, HeliNode, StateInput, run_node
 from heli_ft_control.ros.qos import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
 from heli_ft_control.ros.conversions import (CdrEncoder, CdrReader, check_values, estimate_values_cdr,
@@ -49,11 +50,44 @@ class ObserverNode(StateInput, HeliNode):
         warm.measure(z, z, z)
         warm.predict_values((0.0, 0.0, 0.0, 0.0), self.dt)
         warm.update_values(z, z, z, np.zeros(4), self.dt)
+        if not self.realtime:
+            self._compiled_setup()
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_SUB_QOS, raw=True)
         self.ready_when([self.pub], [topics.STATE])
 
+    # ------------------------------------------------------------------ lockstep: one compiled call
+    # per message (ros/cdr_kernels.py; docs/GRAPH.md, "The critical path"): inputs checked in
+    # place and kept raw; the measurement and the prediction decode them, and the prediction
+    # writes the estimate, which goes out as it is.
+    def _compiled_setup(self) -> None:
+        self.wire = ck.ObserverWire(self.observer, self.dt, self._dt_ns, INPUT_RANGE)
+        self.wire.warm(DisturbanceObserver(model_from(self.values), observer_config_from(self.values)))
+
+    def _take(self, raw: bytes, spec: tuple, what: str):
+        code, k, raw = self.wire.inputs.take(raw, spec)
+        if code == ck.VALID:
+            return k, raw
+        self.reject(f"{what}: {self.wire.inputs.why(code, raw)}" if code == ck.MALFORMED
+                    else f"{what} of step {k}: {self.wire.inputs.why(code, raw)}")
+        return None, raw
+
+    def on_state(self, raw: bytes) -> None:
+        if self.realtime:
+            StateInput.on_state(self, raw)
+            return
+        k, raw = self._take(raw, ck.STATE_IN, "state")
+        if k is not None and k >= self.measured + 1 and k not in self.states:
+            self.states[k] = raw
+            self.process()
+
     def on_cmd(self, raw: bytes) -> None:
+        if not self.realtime:
+            k, raw = self._take(raw, ck.COMMAND_IN, "actuator command")
+            if k is not None:
+                self.cmds[k] = raw
+                self.process()
+            return
         stamp, u = self._read_cmd.read(raw)
         k = step_of_ns(stamp, self._dt_ns)
         bad = check_values(u, INPUT_RANGE)
@@ -73,27 +107,27 @@ class ObserverNode(StateInput, HeliNode):
         while True:
             k = self.next_k                 # the estimate to publish next
             if self.measured == k - 2:      # state_{k-1} still to take in
-                vals = self.states.pop(k - 1, None)
-                if vals is None:
+                raw = self.states.pop(k - 1, None)
+                if raw is None:
                     return
-                _, velocity, euler, omega = state_arrays_from_values(vals)
-                self.observer.measure(velocity, euler, omega)
+                self.wire.measure(raw)
                 self.measured = k - 1
             elif k == 0:                    # estimate_0: the first measurement's (zero)
-                vals = self.states.pop(0, None)
-                if vals is None:
+                raw = self.states.pop(0, None)
+                if raw is None:
                     return
-                _, velocity, euler, omega = state_arrays_from_values(vals)
-                self.observer.measure(velocity, euler, omega)
+                self.wire.measure(raw)
                 self.measured = 0
-                self._publish(0, self.observer.values())
+                self.pub.publish(self.wire.estimate(0, self.rejected))
+                self.next_k = 1
             elif k > self.n_steps:          # the run has N + 1 steps: no estimate after t_N
                 return
             else:                           # estimate_k from state_{k-1} (taken in) and u_{k-1}
-                u_prev = self.cmds.pop(k - 1, None)
-                if u_prev is None:
+                raw = self.cmds.pop(k - 1, None)
+                if raw is None:
                     return
-                self._publish(k, self.observer.predict_values(u_prev, self.dt))
+                self.pub.publish(self.wire.predict(raw, k, self.rejected))
+                self.next_k = k + 1
                 if self.cmds:
                     for old in [j for j in self.cmds if j < k - 1]:
                         del self.cmds[old]

@@ -19,14 +19,14 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
 from heli_sim.errors import Diverged
-from heli_sim.plant import Plant
+from heli_sim.plant import OK, Plant, guard_reason
 
 from heli_ft_control import topics
 from heli_ft_control.config import plant_config_from
-from heli_ft_control.ros.common import STOP, HeliNode, finite, run_node, running, spin_once
+from heli_ft_control.ros.common import STOP, HeliNode, run_node, running, spin_once
 from heli_ft_control.ros.qos import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
-from heli_ft_control.stamps import step_of_ns
-from heli_ft_control.ros.conversions import CdrEncoder, CdrReader, check_values, estimate_cdr, state_values_cdr
+from heli_ft_control.ros import cdr_kernels as ck
+from heli_ft_control.ros.conversions import CdrEncoder, CdrReader
 
 EXIT_DIVERGED = 3
 EXIT_FAILED = 4
@@ -50,41 +50,39 @@ class PlantNode(HeliNode):
         self.create_subscription(RunStatus, topics.GUARD, self.on_guard, LATCHED_QOS)
         self.create_subscription(String, topics.READY, self.on_ready, LATCHED_QOS)
         self.ready: set[str] = set()
-        self.cmds: dict[int, tuple] = {}
+        self.cmds: dict[int, bytes] = {}        # step -> the raw (little-endian) command, checked
         self.invalid_for: set[int] = set()
         self.guard: tuple[int, str] | None = None
-        self.last_valid = (0.0, 0.0, 0.0, 0.0)
         self.late = 0
         self.k = 0
         self.wall0 = None
-        # per-step raw CDR (docs/GRAPH.md, "Speed of the graph")
+        # per-step raw CDR (docs/GRAPH.md, "Speed of the graph"), one compiled call per message
+        # and per step on the plant's arrays in place (ros/cdr_kernels.py; "The critical path")
         self._dt_ns = self.dt_ns
         self._read_cmd = CdrReader("heli_msgs/msg/ActuatorCommand")
         self._clock_cdr = CdrEncoder("rosgraph_msgs/msg/Clock")
-        self._state_cdr = CdrEncoder("heli_msgs/msg/HeliState", "ned")
-        self._truth_cdr = CdrEncoder("heli_msgs/msg/DisturbanceEstimate", "ned")
+        self.wire = ck.PlantWire(self.plant, self.dt, self._dt_ns, float(self.command_range))
         # load the compiled kernels now, before the run, not at its first step (docs/GRAPH.md,
         # "Speed of the graph"): a throwaway plant of the same configuration, one step
-        warm = Plant(self.plant.config, v["seed"], 2 * self.dt)
-        warm.step(self.last_valid, self.dt)
-        state_values_cdr(self._state_cdr, 0, 0, warm.state_values(), 0, 0)
-        estimate_cdr(self._truth_cdr, 0, warm.truth(), 0)
+        self.wire.warm()
 
     # ------------------------------------------------------------------ inputs
     def on_ready(self, msg: String) -> None:
         self.ready.add(msg.data)
 
     def on_cmd(self, raw: bytes) -> None:
-        stamp, u = self._read_cmd.read(raw)
-        k = step_of_ns(stamp, self._dt_ns)
-        if check_values(u, self.command_range) is not None:
+        code, k, raw = self.wire.inputs.take(raw, ck.COMMAND_IN)
+        if code == ck.MALFORMED:
+            self.reject(f"actuator command: malformed CDR ({len(raw)} bytes)")
+        elif code != ck.VALID:
             self.invalid_for.add(k)
-            if not finite(u):
+            u = self._read_cmd.read(raw)[1]
+            if code == ck.NOT_FINITE:
                 self.reject(f"actuator command for step {k}: not finite {u}")
             else:
                 self.reject(f"actuator command for step {k}: |u| beyond command_range = {self.command_range} rad {u}")
         elif k >= self.k:
-            self.cmds.setdefault(k, u)
+            self.cmds.setdefault(k, raw)
 
     def on_guard(self, msg: RunStatus) -> None:
         if self.guard is None:
@@ -96,11 +94,12 @@ class PlantNode(HeliNode):
         observer and the controller wait for it); the truth is brought up to date after it
         is out, and /clock goes last (docs/GRAPH.md, "Speed of the graph")."""
         t_ns = k * self._dt_ns
-        self.state_pub.publish(state_values_cdr(self._state_cdr, t_ns, k, self.plant.state_values(), self.rejected,
-                                                self.late))
+        if k == 0:          # later states are written by the step that reaches them (wire.advance)
+            self.wire.encode_state(0, self.rejected, self.late)
+        self.state_pub.publish(self.wire.state_out.bytes())
         if k:
             self.plant.update_truth(self.dt)
-        self.truth_pub.publish(estimate_cdr(self._truth_cdr, t_ns, self.plant.truth(), self.rejected))
+        self.truth_pub.publish(self.wire.truth(k, self.rejected))
         self.clock_pub.publish(self._clock_cdr.encode(t_ns))
 
     def publish_status(self, state: int, reason: str = "") -> None:
@@ -161,13 +160,14 @@ class PlantNode(HeliNode):
         self.exit_code = EXIT_FAILED
 
     def command_for(self, k: int, executor):
-        """Lockstep: the valid command stamped t_k, or the last valid one if k's was rejected."""
+        """Lockstep: the valid raw command stamped t_k, or ck.EMPTY (hold the last valid one)
+        if k's was rejected."""
         deadline = time.monotonic() + self.timeout
         while running():
             if k in self.cmds:
                 return self.cmds.pop(k)
             if k in self.invalid_for:
-                return self.last_valid
+                return ck.EMPTY
             if self.guard is not None and self.guard[0] <= k:
                 return None
             if time.monotonic() > deadline:
@@ -199,12 +199,10 @@ class PlantNode(HeliNode):
                 if self.guard is not None:
                     self.end_diverged(Diverged(self.guard[0] * self.dt, "controller guard: " + self.guard[1]))
                 return
-            self.last_valid = u
-            try:
-                self.plant.step(u, self.dt, truth=False)     # the truth: in publish_step
-            except Diverged as exc:
+            code, t = self.wire.advance(u, k + 1, self.rejected, self.late)    # the truth: in publish_step
+            if code != OK:
                 self.k = k + 1
-                self.end_diverged(exc)
+                self.end_diverged(Diverged(t, guard_reason(code, self.plant.s)))
                 return
             if self.invalid_for:
                 self.invalid_for.difference_update([j for j in self.invalid_for if j <= k])
@@ -225,7 +223,7 @@ class PlantNode(HeliNode):
                 spin_once(executor, max(0.0, due - time.monotonic()))
             return u
         self.late += 1
-        return self.last_valid
+        return ck.EMPTY
 
     def end_diverged(self, exc: Diverged) -> None:
         msg = f"diverged at t = {exc.time:.3f} s: {exc.reason}"

@@ -1,0 +1,569 @@
+"""Compiled per-step glue of the built-in nodes: raw CDR in, the core kernel, raw CDR out.
+
+On the lockstep's critical path every Python or numpy operation costs many times its
+warm cost: between two messages a node sleeps, and the cores run the other nodes, so each
+callback starts with cold caches (docs/GRAPH.md, "The critical path"). The built-in nodes
+therefore do one compiled call per message or per step instead of a dozen small ones:
+
+* :func:`peek` checks an incoming message in place (byte order, length, finite and in
+  range) and returns its step; the node keeps the raw bytes until their step is processed.
+* :func:`controller_step`, :func:`plant_step`, :func:`truth_encode`, :func:`observer_measure_cdr`
+  and :func:`observer_predict_cdr` decode the kept bytes, call the same core kernel as the
+  in-process simulation (so the result is bit-identical) and write the outgoing message into
+  a preallocated buffer at offsets planned once from the message layout (:class:`Wire`).
+
+Only little-endian messages take this path; the nodes convert a big-endian one (a user's
+node on another architecture) first (:func:`little_endian`). The bytes written are exactly
+:class:`heli_ft_control.ros.conversions.CdrEncoder`'s (tested). No rclpy here: kernels and
+numpy only, so ``python -m heli_ft_control.ros.cdr_kernels`` compiles them into the cache
+at build time (Makefile) like ``heli_ft_control.sim.warm``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from heli_ft_control.control.controllers import control_step
+from heli_ft_control.control.observer import observer_measure, observer_predict
+from heli_sim.jit import entry_point, kernel
+from heli_sim.plant import guard, rk4_step
+
+NS_PER_S = 1_000_000_000
+# peek() codes
+VALID, NOT_FINITE, OUT_OF_RANGE, BIG_ENDIAN, MALFORMED = 0, 1, 2, 3, 4
+# encode plan kinds
+F64, U8, U32, U64 = 0, 1, 2, 3
+# which step a message carries
+BY_STAMP, BY_STEP_FIELD = 0, 1
+
+
+# ---------------------------------------------------------------------- bytes
+@kernel(inline=True)
+def _u32(raw, pos):
+    return (np.int64(raw[pos]) | (np.int64(raw[pos + 1]) << 8) | (np.int64(raw[pos + 2]) << 16)
+            | (np.int64(raw[pos + 3]) << 24))
+
+
+@kernel(inline=True)
+def _tail(raw):
+    """Index of the first field after the header, for a tail whose first field is 8-aligned
+    (alignment relative to the payload, after the 4-byte encapsulation); -1 if too short."""
+    if len(raw) < 16:
+        return -1
+    pos = 16 + _u32(raw, 12)
+    return pos + (-(pos - 4)) % 8
+
+
+@kernel(inline=True)
+def _get_f64s(raw, pos, n, out, su8, sf64):
+    """n float64 from raw[pos:] into out[0:n] (through the scratch su8/sf64, one memory)."""
+    for j in range(8 * n):
+        su8[j] = raw[pos + j]
+    for i in range(n):
+        out[i] = sf64[i]
+
+
+@kernel(inline=True)
+def _put(out, off, kind, x, su8, sf64):
+    if kind == F64:
+        sf64[0] = x
+        for j in range(8):
+            out[off + j] = su8[j]
+    elif kind == U8:
+        out[off] = 1 if x != 0.0 else 0
+    else:
+        v = np.int64(x)
+        for j in range(4 if kind == U32 else 8):
+            out[off + j] = (v >> (8 * j)) & 0xFF
+
+
+@kernel(inline=True)
+def _stamp(out, stamp_ns):
+    sec, nsec = stamp_ns // NS_PER_S, stamp_ns % NS_PER_S
+    for j in range(4):
+        out[4 + j] = (sec >> (8 * j)) & 0xFF
+        out[8 + j] = (nsec >> (8 * j)) & 0xFF
+
+
+@kernel
+def encode(out, plan, stamp_ns, values, su8, sf64):
+    """Write the stamp and values[plan[i, 2]] at byte plan[i, 0] as kind plan[i, 1] into out."""
+    _stamp(out, stamp_ns)
+    for i in range(plan.shape[0]):
+        _put(out, plan[i, 0], plan[i, 1], values[plan[i, 2]], su8, sf64)
+
+
+# ---------------------------------------------------------------------- inputs
+@kernel
+def peek(raw, by, n_after, n_checked, tail_bytes, limit, dt_ns, su8, sf64):
+    """(code, step) of a raw message: float64 fields at the tail (after ``n_after`` leading
+    8-byte fields, e.g. HeliState.step), the first ``n_checked`` of them finite and within
+    ``limit``; the tail must be ``tail_bytes`` long at least. ``by``: BY_STAMP (round(stamp /
+    dt), as stamps.step_of_ns) or BY_STEP_FIELD (the leading uint64). A NaN/Inf anywhere
+    gives NOT_FINITE, else a value beyond the limit OUT_OF_RANGE (as conversions.check_values)."""
+    if len(raw) < 16:
+        return MALFORMED, 0
+    if raw[1] != 1:
+        return BIG_ENDIAN, 0
+    pos = _tail(raw)
+    if pos < 0 or len(raw) < pos + tail_bytes:
+        return MALFORMED, 0
+    if by == BY_STEP_FIELD:
+        k = np.int64(0)
+        for j in range(8):
+            k |= np.int64(raw[pos + j]) << (8 * j)
+    else:
+        sec = _u32(raw, 4)
+        if sec >= 2 ** 31:
+            sec -= 2 ** 32
+        k = np.int64(np.rint((sec * NS_PER_S + _u32(raw, 8)) / dt_ns))
+    for j in range(8 * n_checked):
+        su8[j] = raw[pos + 8 * n_after + j]
+    code = VALID
+    for i in range(n_checked):
+        x = sf64[i]
+        if not np.isfinite(x):
+            return NOT_FINITE, k
+        if abs(x) > limit:
+            code = OUT_OF_RANGE
+    return code, k
+
+
+# ---------------------------------------------------------------------- controller
+@kernel
+def controller_step(air, c, t, state_raw, ref_raw, est_raw, thrust, dt, u, diag, sv, ref, yaw, est, su8, sf64,
+                    stamp_ns, cmd_out, cmd_plan, diag_out, diag_plan, vals, mode, rejected):
+    """One step of a built-in law from the raw state, reference and estimate of step k.
+
+    ``est_raw`` is read when its length is > 0 (FT+DO); else ``est`` is used as it is
+    (zeros). On OK the command and the diagnostics are written into cmd_out and diag_out.
+    Returns control_step's (code, value)."""
+    p = _tail(state_raw) + 8                  # after HeliState.step
+    _get_f64s(state_raw, p, 12, vals, su8, sf64)
+    for i in range(4):
+        for j in range(3):
+            sv[i, j] = vals[3 * i + j]
+    p = _tail(ref_raw)
+    _get_f64s(ref_raw, p, 18, vals, su8, sf64)
+    for i in range(5):
+        for j in range(3):
+            ref[i, j] = vals[3 * i + j]
+    yaw[0], yaw[1], yaw[2] = vals[15], vals[16], vals[17]
+    if len(est_raw) > 0:
+        p = _tail(est_raw)
+        _get_f64s(est_raw, p, 18, vals, su8, sf64)
+        for i in range(6):
+            for j in range(3):
+                est[i, j] = vals[3 * i + j]
+    code, value = control_step(air, c, t, sv[0], sv[1], sv[2], sv[3], ref, yaw, est, thrust, dt, u, diag)
+    if code != 0:
+        return code, value
+    for i in range(4):
+        vals[i] = u[i]
+    encode(cmd_out, cmd_plan, stamp_ns, vals, su8, sf64)
+    n = diag.shape[0]
+    vals[0] = mode
+    for i in range(n):
+        vals[1 + i] = diag[i]
+    vals[n + 1] = 0.0                          # guard_tripped
+    vals[n + 2] = rejected
+    encode(diag_out, diag_plan, stamp_ns, vals, su8, sf64)
+    return code, value
+
+
+# ---------------------------------------------------------------------- plant
+@kernel
+def plant_step(cmd_raw, s, u, t, n, p, work, su8, sf64, stamp_ns, k, rejected, late, state_out, state_plan, vals):
+    """Decode u from the raw command (``len(cmd_raw) == 0``: u as it is, the held command),
+    integrate [t, t + n h] (rk4_step), check the guard; on OK write HeliState of step k
+    (stamp_ns) into state_out. Returns (guard code, new t)."""
+    if len(cmd_raw) > 0:
+        _get_f64s(cmd_raw, _tail(cmd_raw), 4, u, su8, sf64)
+    t = rk4_step(s, u, t, n, p, work)
+    code = guard(s, p)
+    if code == 0:
+        state_encode(s, su8, sf64, stamp_ns, k, rejected, late, state_out, state_plan, vals)
+    return code, t
+
+
+@kernel
+def state_encode(s, su8, sf64, stamp_ns, k, rejected, late, state_out, state_plan, vals):
+    """HeliState of step k from the plant state s (position .. flapping = s[0:14])."""
+    vals[0] = k
+    for i in range(14):
+        vals[1 + i] = s[i]
+    vals[15] = rejected
+    vals[16] = late
+    encode(state_out, state_plan, stamp_ns, vals, su8, sf64)
+
+
+@kernel
+def truth_encode(truth, accel, su8, sf64, stamp_ns, rejected, out, plan, vals):
+    """DisturbanceEstimate of the plant's truth (Plant.truth_arrays) in message order."""
+    for i in range(3):
+        vals[i] = truth[i]                     # force
+        vals[3 + i] = truth[6 + i]             # force_rate
+        vals[6 + i] = accel[i]                 # force_accel
+        vals[9 + i] = truth[3 + i]             # moment
+        vals[12 + i] = truth[9 + i]            # moment_rate
+        vals[15 + i] = accel[3 + i]            # moment_accel
+    vals[18], vals[19] = truth[12], truth[13]  # wind
+    vals[20] = rejected
+    encode(out, plan, stamp_ns, vals, su8, sf64)
+
+
+# ---------------------------------------------------------------------- observer
+@kernel
+def observer_measure_cdr(state_raw, z, prev, started, su8, sf64, vals):
+    """observer_measure with V, Theta, omega of a raw HeliState. Returns started (true)."""
+    _get_f64s(state_raw, _tail(state_raw) + 8, 12, vals, su8, sf64)
+    return observer_measure(z, prev, started, vals[3:6], vals[6:9], vals[9:12])
+
+
+@kernel
+def observer_predict_cdr(cmd_raw, z, gains, prev, u, dt, air, su8, sf64, stamp_ns, rejected, out, plan, vals,
+                         z_to_message):
+    """observer_predict with u of a raw command (``len(cmd_raw) == 0``: u as it is), then
+    the estimate (z in message order, no wind) into out."""
+    if len(cmd_raw) > 0:
+        _get_f64s(cmd_raw, _tail(cmd_raw), 4, u, su8, sf64)
+    observer_predict(z, gains, prev, u, dt, air)
+    estimate_encode(z, su8, sf64, stamp_ns, rejected, out, plan, vals, z_to_message)
+
+
+@kernel
+def estimate_encode(z, su8, sf64, stamp_ns, rejected, out, plan, vals, z_to_message):
+    """DisturbanceEstimate of the observer state z (DisturbanceObserver.values order)."""
+    flat = z.ravel()
+    for i in range(18):
+        vals[i] = flat[z_to_message[i]]
+    vals[18], vals[19] = 0.0, 0.0
+    vals[20] = rejected
+    encode(out, plan, stamp_ns, vals, su8, sf64)
+
+
+# ---------------------------------------------------------------------- layouts (Python)
+_KIND = {"d": F64, "B": U8, "?": U8, "I": U32, "Q": U64}
+
+
+def field_offsets(ros_type: str, frame_id: str = "", strings: dict[str, str] | None = None) -> tuple[dict, int]:
+    """({field: (byte offset in the raw message, struct code, count)}, size) of a flat type
+    in little-endian CDR, with the given frame_id and fixed string values (as CdrEncoder)."""
+    from heli_ft_control.bag.cdr import layout_plan
+    from heli_ft_control.bag.msgdefs import full_msgdef
+    strings = dict(strings or {})
+    strings["header.frame_id"] = frame_id
+    plan = layout_plan(full_msgdef(ros_type))
+    if plan is None:
+        raise ValueError(f"{ros_type} is not a flat message")
+    out, pos = {}, 0
+    for name, kind, f, size, count in plan:
+        pos += (-pos) % (4 if kind in ("time", "string") else size)
+        out[name] = (4 + pos, f, count)
+        pos += 8 if kind == "time" else (4 + len(strings[name].encode()) + 1) if kind == "string" else size * count
+    return out, 4 + pos
+
+
+def encode_plan(ros_type: str, frame_id: str = "", strings: dict[str, str] | None = None,
+                skip: tuple[str, ...] = ()) -> tuple[np.ndarray, int]:
+    """(plan, size) for :func:`encode`: every field after the header but the strings and
+    ``skip``, in message order, array elements one by one; values[i] feeds the i-th."""
+    offsets, size = field_offsets(ros_type, frame_id, strings)
+    rows = []
+    for name, (off, f, count) in offsets.items():
+        if name.startswith("header") or f == "" or name in skip:
+            continue
+        width = {"d": 8, "B": 1, "?": 1, "I": 4, "Q": 8}[f]
+        for i in range(count):
+            rows.append((off + i * width, _KIND[f], len(rows)))
+    return np.array(rows, dtype=np.int64).reshape(-1, 3), size
+
+
+class Buffers:
+    """The scratch every kernel call of a node shares: su8/sf64 (one memory, for byte <->
+    float64) and ``vals`` (values to encode)."""
+
+    def __init__(self, n_values: int = 64) -> None:
+        self.su8 = np.zeros(8 * 32, dtype=np.uint8)
+        self.sf64 = self.su8.view(np.float64)
+        self.vals = np.zeros(n_values)
+
+
+class Outgoing:
+    """One outgoing message type: a buffer holding the template bytes (CdrEncoder's, so
+    strings and padding are in place) and its encode plan."""
+
+    def __init__(self, ros_type: str, frame_id: str, template: bytes, strings: dict[str, str] | None = None) -> None:
+        self.plan, size = encode_plan(ros_type, frame_id, strings)
+        if len(template) != size:
+            raise ValueError(f"{ros_type}: template of {len(template)} bytes, layout of {size}")
+        self.buf = np.frombuffer(bytearray(template), dtype=np.uint8)
+
+    def bytes(self) -> bytes:
+        return self.buf.tobytes()
+
+
+EMPTY = b""         # "no message": the held command, or no estimate
+
+# (by, leading 8-byte fields, checked float64 fields, tail bytes) of each input: peek()'s arguments
+STATE_IN = (BY_STEP_FIELD, 1, 12, 8 + 14 * 8 + 8)      # step, position .. flapping, two uint32
+REFERENCE_IN = (BY_STAMP, 0, 18, 18 * 8)
+ESTIMATE_IN = (BY_STAMP, 0, 18, 20 * 8 + 4)           # 18 estimates, wind, uint32
+COMMAND_IN = (BY_STAMP, 0, 4, 4 * 8)
+_TYPES = {STATE_IN: ("heli_msgs/msg/HeliState", "ned"), REFERENCE_IN: ("heli_msgs/msg/TrajectoryReference", "ned"),
+          ESTIMATE_IN: ("heli_msgs/msg/DisturbanceEstimate", "ned"), COMMAND_IN: ("heli_msgs/msg/ActuatorCommand", "body")}
+
+
+def _encoder(ros_type: str, frame_id: str, strings: dict[str, str] | None = None):
+    from heli_ft_control.ros.conversions import CdrEncoder
+    return CdrEncoder(ros_type, frame_id, strings)
+
+
+def zero_message(spec: tuple) -> bytes:
+    """A valid little-endian message of input ``spec``, every value zero (for warm-ups)."""
+    ros_type, frame = _TYPES[spec]
+    n = {STATE_IN: 17, REFERENCE_IN: 18, ESTIMATE_IN: 21, COMMAND_IN: 4}[spec]
+    return _encoder(ros_type, frame).encode(0, *([0] * n))
+
+
+class Inputs:
+    """Checks raw inputs in place (:meth:`take`): NaN/Inf, out of range, malformed."""
+
+    def __init__(self, b: Buffers, dt_ns: int, limit: float) -> None:
+        self.b, self.dt_ns, self.limit = b, int(dt_ns), float(limit)
+        self._peek = entry_point(peek, EMPTY, 0, 0, 0, 0, 1.0, 1, b.su8, b.sf64)
+        self._readers: dict[tuple, tuple] = {}
+
+    def peek(self, raw: bytes, spec: tuple) -> tuple[int, int]:
+        by, n_after, n_checked, tail = spec
+        return self._peek(raw, by, n_after, n_checked, tail, self.limit, self.dt_ns, self.b.su8, self.b.sf64)
+
+    def take(self, raw: bytes, spec: tuple) -> tuple[int, int, bytes]:
+        """(code, step, the message's little-endian bytes): VALID, NOT_FINITE, OUT_OF_RANGE or
+        MALFORMED (step unknown then)."""
+        code, k = self.peek(raw, spec)
+        if code == BIG_ENDIAN:
+            raw = self.little_endian(raw, spec)
+            code, k = self.peek(raw, spec)
+        return code, k, raw
+
+    def why(self, code: int, raw: bytes) -> str:
+        """A rejected input's reason, as conversions.check_values words it."""
+        if code == MALFORMED:
+            return f"malformed CDR ({len(raw)} bytes)"
+        return "not finite" if code == NOT_FINITE else f"a value beyond {self.limit:g} (out of range)"
+
+    def little_endian(self, raw: bytes, spec: tuple) -> bytes:
+        """A big-endian message re-encoded little-endian via the general reader (CdrReader):
+        the compiled path reads little-endian only."""
+        if spec not in self._readers:
+            from heli_ft_control.ros.conversions import CdrReader
+            ros_type, frame = _TYPES[spec]
+            self._readers[spec] = (CdrReader(ros_type), _encoder(ros_type, frame))
+        reader, encoder = self._readers[spec]
+        stamp, vals = reader.read(raw)
+        return encoder.encode(stamp, *vals)
+
+
+class PlantWire:
+    """The plant node's compiled calls, on one Plant's arrays in place."""
+
+    def __init__(self, plant, dt: float, dt_ns: int, command_range: float) -> None:
+        self.b = Buffers()
+        self.dt, self.dt_ns = float(dt), int(dt_ns)
+        self.inputs = Inputs(self.b, dt_ns, command_range)
+        self.state_out = Outgoing("heli_msgs/msg/HeliState", "ned", _encoder("heli_msgs/msg/HeliState", "ned").encode(
+            0, 0, *([0.0] * 14), 0, 0))
+        self.truth_out = Outgoing("heli_msgs/msg/DisturbanceEstimate", "ned", _encoder(
+            "heli_msgs/msg/DisturbanceEstimate", "ned").encode(0, *([0.0] * 20), 0))
+        self.bind(plant)
+
+    def bind(self, plant) -> None:
+        b, out = self.b, self.state_out
+        self.plant = plant
+        self._ks = plant.kernel_state(self.dt)
+        s, u, n, data, work = self._ks
+        self._step = entry_point(plant_step, EMPTY, s, u, 0.0, n, data, work, b.su8, b.sf64, 0, 0, 0, 0, out.buf,
+                                 out.plan, b.vals)
+        self._state = entry_point(state_encode, s, b.su8, b.sf64, 0, 0, 0, 0, out.buf, out.plan, b.vals)
+        truth, accel = plant.truth_arrays()
+        self._truth = entry_point(truth_encode, truth, accel, b.su8, b.sf64, 0, 0, self.truth_out.buf,
+                                  self.truth_out.plan, b.vals)
+
+    def encode_state(self, k: int, rejected: int, late: int) -> None:
+        """HeliState of step k from the plant's current state (step 0; later ones: advance)."""
+        b, out = self.b, self.state_out
+        self._state(self.plant.s, b.su8, b.sf64, k * self.dt_ns, k, rejected, late, out.buf, out.plan, b.vals)
+
+    def advance(self, raw: bytes, k: int, rejected: int, late: int) -> tuple[int, float]:
+        """Integrate to t_k with the raw command (EMPTY: the held one); on OK HeliState of step
+        k is written. (guard code, t_k); the plant's time is set."""
+        b, out = self.b, self.state_out
+        s, u, n, data, work = self._ks
+        code, t = self._step(raw, s, u, self.plant.t, n, data, work, b.su8, b.sf64, k * self.dt_ns, k, rejected, late,
+                             out.buf, out.plan, b.vals)
+        self.plant.advanced(t)
+        return code, t
+
+    def truth(self, k: int, rejected: int) -> bytes:
+        """The truth message of step k (the plant's truth brought up to date before)."""
+        b = self.b
+        truth, accel = self.plant.truth_arrays()
+        self._truth(truth, accel, b.su8, b.sf64, k * self.dt_ns, rejected, self.truth_out.buf, self.truth_out.plan,
+                    b.vals)
+        return self.truth_out.bytes()
+
+    def warm(self) -> None:
+        """Every call once, on a throwaway plant of the same configuration."""
+        from heli_sim.plant import Plant
+        keep = self.plant
+        warm = Plant(keep.config, keep.seed, 4 * self.dt)
+        self.bind(warm)
+        self.inputs.take(zero_message(COMMAND_IN), COMMAND_IN)
+        self.encode_state(0, 0, 0)
+        self.advance(zero_message(COMMAND_IN), 1, 0, 0)
+        warm.update_truth(self.dt)
+        self.truth(1, 0)
+        self.bind(keep)
+
+
+class ControllerWire:
+    """The controller node's compiled step for a built-in law (TrackingLaw)."""
+
+    def __init__(self, law, dt: float, dt_ns: int, mode_code: int, limit: float) -> None:
+        from heli_ft_control.control.controllers import N_DIAG
+        self.b = Buffers()
+        self.dt, self.dt_ns, self.mode = float(dt), int(dt_ns), int(mode_code)
+        self.inputs = Inputs(self.b, dt_ns, limit)
+        self.cmd_out = Outgoing("heli_msgs/msg/ActuatorCommand", "body", _encoder(
+            "heli_msgs/msg/ActuatorCommand", "body").encode(0, 0.0, 0.0, 0.0, 0.0))
+        strings = {"guard_reason": ""}
+        diag = _encoder("heli_msgs/msg/ControllerDiagnostics", "ned", strings)
+        self.diag_out = Outgoing("heli_msgs/msg/ControllerDiagnostics", "ned", diag.encode(
+            0, self.mode, *([0.0] * (N_DIAG - 1)), False, False, 1, b"\0", 0), strings)
+        self.sv, self.ref, self.yaw, self.est = np.zeros((4, 3)), np.zeros((5, 3)), np.zeros(3), np.zeros((6, 3))
+        self.u = np.zeros(4)
+        self.bind(law)
+
+    def bind(self, law) -> None:
+        self.law = law
+        self._args = law.compiled_args()
+        air, params, thrust, dt, diag = self._args
+        b = self.b
+        self._step = entry_point(controller_step, air, params, 0.0, EMPTY, EMPTY, EMPTY, thrust, dt, self.u, diag,
+                                 self.sv, self.ref, self.yaw, self.est, b.su8, b.sf64, 0, self.cmd_out.buf,
+                                 self.cmd_out.plan, self.diag_out.buf, self.diag_out.plan, b.vals, 0, 0)
+
+    def step(self, k: int, state: bytes, ref: bytes, est: bytes, rejected: int) -> tuple[int, float]:
+        """control_step of step k from the raw inputs (est EMPTY: none); on OK the command and
+        the diagnostics are in cmd_out and diag_out. control_step's (code, value)."""
+        air, params, thrust, dt, diag = self._args
+        b = self.b
+        return self._step(air, params, k * self.dt, state, ref, est, thrust, dt, self.u, diag, self.sv, self.ref,
+                          self.yaw, self.est, b.su8, b.sf64, k * self.dt_ns, self.cmd_out.buf, self.cmd_out.plan,
+                          self.diag_out.buf, self.diag_out.plan, b.vals, self.mode, rejected)
+
+    def euler(self) -> np.ndarray:
+        """The attitude of the last step's state (for a guard's message)."""
+        return self.sv[2]
+
+    def warm(self, fresh_law) -> None:
+        """Every call once, on ``fresh_law`` (a throwaway law of the same configuration)."""
+        keep = self.law
+        self.bind(fresh_law)
+        for spec in (STATE_IN, REFERENCE_IN, ESTIMATE_IN):
+            self.inputs.take(zero_message(spec), spec)
+        self.step(0, zero_message(STATE_IN), zero_message(REFERENCE_IN),
+                  zero_message(ESTIMATE_IN) if fresh_law.uses_estimate else EMPTY, 0)
+        self.bind(keep)
+
+
+class ObserverWire:
+    """The observer node's compiled measurement and prediction (lockstep), on one
+    DisturbanceObserver's arrays in place."""
+
+    def __init__(self, obs, dt: float, dt_ns: int, limit: float) -> None:
+        from heli_ft_control.control.observer import Z_TO_MESSAGE
+        self.b = Buffers()
+        self.dt, self.dt_ns = float(dt), int(dt_ns)
+        self.z_to_message = Z_TO_MESSAGE
+        self.inputs = Inputs(self.b, dt_ns, limit)
+        self.out = Outgoing("heli_msgs/msg/DisturbanceEstimate", "ned", _encoder(
+            "heli_msgs/msg/DisturbanceEstimate", "ned").encode(0, *([0.0] * 20), 0))
+        self.u = np.zeros(4)
+        self.bind(obs)
+
+    def bind(self, obs) -> None:
+        b, out = self.b, self.out
+        self.obs = obs
+        z, gains, prev, started, air = obs.compiled_args()
+        self._measure = entry_point(observer_measure_cdr, EMPTY, z, prev, started, b.su8, b.sf64, b.vals)
+        self._predict = entry_point(observer_predict_cdr, EMPTY, z, gains, prev, self.u, self.dt, air, b.su8, b.sf64,
+                                    0, 0, out.buf, out.plan, b.vals, self.z_to_message)
+        self._encode = entry_point(estimate_encode, z, b.su8, b.sf64, 0, 0, out.buf, out.plan, b.vals,
+                                   self.z_to_message)
+
+    def measure(self, raw: bytes) -> None:
+        """Take in the raw state (observer_measure)."""
+        b = self.b
+        z, _, prev, started, _ = self.obs.compiled_args()
+        self.obs.set_started(self._measure(raw, z, prev, started, b.su8, b.sf64, b.vals))
+
+    def predict(self, raw: bytes, k: int, rejected: int) -> bytes:
+        """The estimate of step k from the last measurement and the raw command u_{k-1}."""
+        b, out = self.b, self.out
+        z, gains, prev, _, air = self.obs.compiled_args()
+        self._predict(raw, z, gains, prev, self.u, self.dt, air, b.su8, b.sf64, k * self.dt_ns, rejected, out.buf,
+                      out.plan, b.vals, self.z_to_message)
+        return out.bytes()
+
+    def estimate(self, k: int, rejected: int) -> bytes:
+        """The current estimate as the message of step k (estimate_0)."""
+        b, out = self.b, self.out
+        self._encode(self.obs.z, b.su8, b.sf64, k * self.dt_ns, rejected, out.buf, out.plan, b.vals, self.z_to_message)
+        return out.bytes()
+
+    def warm(self, fresh) -> None:
+        keep = self.obs
+        self.bind(fresh)
+        self.inputs.take(zero_message(STATE_IN), STATE_IN)
+        self.inputs.take(zero_message(COMMAND_IN), COMMAND_IN)
+        self.measure(zero_message(STATE_IN))
+        self.estimate(0, 0)
+        self.predict(zero_message(COMMAND_IN), 1, 0)
+        self.bind(keep)
+
+
+def warm() -> float:
+    """Compile (or load from the cache) every compiled call of the built-in nodes, for the
+    default configuration's types; returns the wall time [s]."""
+    import time
+    t0 = time.perf_counter()
+    from heli_ft_control.config import (controller_config_from, model_from, node_params, observer_config_from,
+                                        plant_config_from)
+    from heli_ft_control.control.observer import DisturbanceObserver
+    from heli_ft_control.control.plugins import BUILTIN_CONTROLLERS, load_controller
+    from heli_ft_control.stamps import period_ns
+    from heli_sim.plant import Plant
+
+    def defaults(node: str) -> dict:
+        return {p.name: p.default for p in node_params(node)}
+    v = defaults("plant")
+    dt = v["control_period"]
+    plant = Plant(plant_config_from(v, ""), v["seed"], 4 * dt)
+    PlantWire(plant, dt, period_ns(dt), v["command_range"]).warm()
+    v = defaults("controller")
+    for name in BUILTIN_CONTROLLERS:
+        law = load_controller(name)
+        law.reset(model_from(v), controller_config_from(v), dt)
+        fresh = load_controller(name)
+        fresh.reset(model_from(v), controller_config_from(v), dt)
+        ControllerWire(law, dt, period_ns(dt), 0, 1e6).warm(fresh)
+    v = defaults("observer")
+    obs = DisturbanceObserver(model_from(v), observer_config_from(v))
+    ObserverWire(obs, dt, period_ns(dt), 1e6).warm(DisturbanceObserver(model_from(v), observer_config_from(v)))
+    return time.perf_counter() - t0
+
+
+if __name__ == "__main__":
+    from heli_sim.jit import CACHE_DIR
+    print(f"node kernels ready in {warm():.2f} s (cache {CACHE_DIR})")

@@ -31,7 +31,7 @@ NS_PER_S = 1_000_000_000
 # peek() codes
 VALID, NOT_FINITE, OUT_OF_RANGE, BIG_ENDIAN, MALFORMED = 0, 1, 2, 3, 4
 # encode plan kinds
-F64, U8, U32, U64 = 0, 1, 2, 3
+F64, U8, U32, U64, BOOL = 0, 1, 2, 3, 4
 # which step a message carries
 BY_STAMP, BY_STEP_FIELD = 0, 1
 
@@ -68,8 +68,10 @@ def _put(out, off, kind, x, su8, sf64):
         sf64[0] = x
         for j in range(8):
             out[off + j] = su8[j]
-    elif kind == U8:
+    elif kind == BOOL:
         out[off] = 1 if x != 0.0 else 0
+    elif kind == U8:
+        out[off] = np.int64(x) & 0xFF
     else:
         v = np.int64(x)
         for j in range(4 if kind == U32 else 8):
@@ -242,7 +244,7 @@ def estimate_encode(z, su8, sf64, stamp_ns, rejected, out, plan, vals, z_to_mess
 
 
 # ---------------------------------------------------------------------- layouts (Python)
-_KIND = {"d": F64, "B": U8, "?": U8, "I": U32, "Q": U64}
+_KIND = {"d": F64, "B": U8, "?": BOOL, "I": U32, "Q": U64}
 
 
 def field_offsets(ros_type: str, frame_id: str = "", strings: dict[str, str] | None = None) -> tuple[dict, int]:
@@ -345,6 +347,15 @@ class Inputs:
             raw = self.little_endian(raw, spec)
             code, k = self.peek(raw, spec)
         return code, k, raw
+
+    def accept(self, raw: bytes, spec: tuple, what: str, reject) -> tuple[int | None, bytes]:
+        """(step, little-endian bytes) of a valid input; else (None, raw) after
+        ``reject("<what> of step k: <why>")`` (the node's rejection count and log)."""
+        code, k, raw = self.take(raw, spec)
+        if code == VALID:
+            return k, raw
+        reject(f"{what}: {self.why(code, raw)}" if code == MALFORMED else f"{what} of step {k}: {self.why(code, raw)}")
+        return None, raw
 
     def why(self, code: int, raw: bytes) -> str:
         """A rejected input's reason, as conversions.check_values words it."""

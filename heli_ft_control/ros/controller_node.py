@@ -4,8 +4,10 @@
 Step k uses state_k, ref_k and (when the law uses it, FT+DO) estimate_k, matched by stamp, in step order.
 A guard that fires (attitude, thrust) publishes diagnostics with guard_tripped and the
 reason, a RunStatus DIVERGED on /heli/controller/guard, and no command: the plant ends
-the run as diverged. Inputs are read raw and kept as unpacked tuples until their step is
-processed; command and diagnostics go out as raw CDR (docs/GRAPH.md, "Speed of the graph").
+the run as diverged. A built-in law's inputs are checked in place and kept raw until their
+step is processed, which is one compiled call from the raw inputs to the raw command and
+diagnostics (ros/cdr_kernels.py; docs/GRAPH.md, "The critical path"); a plugin's inputs are
+unpacked and converted for its ``compute``, and its outputs go out as raw CDR too.
 """
 from __future__ import annotations
 
@@ -99,31 +101,21 @@ class ControllerNode(StateInput, HeliNode):
         law.reset(model_from(self.values), controller_config_from(self.values), self.dt)
         self.wire.warm(law)
 
-    def _take(self, raw: bytes, spec: tuple, what: str):
-        """The step of a raw input checked in place (None: rejected and counted) and its
-        little-endian bytes."""
-        code, k, raw = self.wire.inputs.take(raw, spec)
-        if code == ck.VALID:
-            return k, raw
-        self.reject(f"{what}: {self.wire.inputs.why(code, raw)}" if code == ck.MALFORMED
-                    else f"{what} of step {k}: {self.wire.inputs.why(code, raw)}")
-        return None, raw
-
     def _on_state_raw(self, raw: bytes) -> None:
-        k, raw = self._take(raw, ck.STATE_IN, "state")
+        k, raw = self.wire.inputs.accept(raw, ck.STATE_IN, "state", self.reject)
         if k is not None and k >= self.next_k and k not in self.states:
             self.states[k] = raw
             self._process_raw()
 
     def _on_ref_raw(self, raw: bytes) -> None:
-        k, raw = self._take(raw, ck.REFERENCE_IN, "reference")
+        k, raw = self.wire.inputs.accept(raw, ck.REFERENCE_IN, "reference", self.reject)
         if k is not None and k >= self.next_k:
             if k not in self.refs:
                 self.refs[k] = raw
             self._process_raw()
 
     def _on_est_raw(self, raw: bytes) -> None:
-        k, raw = self._take(raw, ck.ESTIMATE_IN, "disturbance estimate")
+        k, raw = self.wire.inputs.accept(raw, ck.ESTIMATE_IN, "disturbance estimate", self.reject)
         if k is not None and k >= self.next_k:
             if k not in self.ests:
                 self.ests[k] = raw

@@ -7,8 +7,10 @@ u_{k-1} is in (estimate_0 on state_0), while the plant integrates the same inter
 takes state_k in afterwards; the observer is off the lockstep's critical path, and every
 estimate is the one the in-process simulation computes (docs/GRAPH.md, "Speed of the
 graph"). In real-time mode estimate_k waits for state_k, and a missing u_{k-1} is replaced
-by the last command received. Inputs are read raw and kept as unpacked tuples until their
-step is processed; the estimate goes out as raw CDR.
+by the last command received. In lockstep, inputs are checked in place and kept raw, and
+the measurement and the prediction (with the estimate's encoding) are one compiled call each
+(ros/cdr_kernels.py; docs/GRAPH.md, "The critical path"); in real-time mode they are
+unpacked as tuples. The estimate goes out as raw CDR.
 """
 from __future__ import annotations
 
@@ -64,26 +66,18 @@ class ObserverNode(StateInput, HeliNode):
         self.wire = ck.ObserverWire(self.observer, self.dt, self._dt_ns, INPUT_RANGE)
         self.wire.warm(DisturbanceObserver(model_from(self.values), observer_config_from(self.values)))
 
-    def _take(self, raw: bytes, spec: tuple, what: str):
-        code, k, raw = self.wire.inputs.take(raw, spec)
-        if code == ck.VALID:
-            return k, raw
-        self.reject(f"{what}: {self.wire.inputs.why(code, raw)}" if code == ck.MALFORMED
-                    else f"{what} of step {k}: {self.wire.inputs.why(code, raw)}")
-        return None, raw
-
     def on_state(self, raw: bytes) -> None:
         if self.realtime:
             StateInput.on_state(self, raw)
             return
-        k, raw = self._take(raw, ck.STATE_IN, "state")
+        k, raw = self.wire.inputs.accept(raw, ck.STATE_IN, "state", self.reject)
         if k is not None and k >= self.measured + 1 and k not in self.states:
             self.states[k] = raw
             self.process()
 
     def on_cmd(self, raw: bytes) -> None:
         if not self.realtime:
-            k, raw = self._take(raw, ck.COMMAND_IN, "actuator command")
+            k, raw = self.wire.inputs.accept(raw, ck.COMMAND_IN, "actuator command", self.reject)
             if k is not None:
                 self.cmds[k] = raw
                 self.process()

@@ -80,6 +80,11 @@ def test_bag_reads_back_with_rosbags_and_mcap(three_runs, mode):
             assert ns[0] == 0 and ns[-1] == n_steps * 5_000_000
         assert [m.step for _, m in msgs[topics.STATE]] == list(range(n_steps + 1))
         assert msgs[topics.STATUS][-1][1].state == 1          # FINISHED
+        # the diagnostics name the law that ran (MODE_FT_DO 0, MODE_FT 1, MODE_BS 2), every step
+        assert {m.mode for _, m in msgs[topics.DIAGNOSTICS]} == {{"ft_do": 0, "ft": 1, "bs": 2}[mode]}
+        assert not any(m.guard_tripped for _, m in msgs[topics.DIAGNOSTICS])
+        assert {m.header.frame_id for _, m in msgs[topics.DIAGNOSTICS]} == {"ned"}
+        assert {m.header.frame_id for _, m in msgs[topics.COMMAND]} == {"body"}
 
 
 def test_bag_embeds_how_it_was_made(three_runs):

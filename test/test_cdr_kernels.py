@@ -52,6 +52,7 @@ def test_plant_wire_steps_and_encodes_exactly_as_the_plant_and_the_encoders():
     cfg = plant_config_from(_defaults("plant"), "")
     general, compiled = Plant(cfg, 3, 5.0), Plant(cfg, 3, 5.0)
     wire = ck.PlantWire(compiled, DT, DT_NS, 0.6)
+    wire.warm()                                 # a throwaway plant, then bound back to this one
     rng = np.random.default_rng(1)
     wire.encode_state(0, 0, 0)
     assert wire.state_out.bytes() == state_values_cdr(STATE, 0, 0, general.state_values(), 0, 0)
@@ -60,7 +61,7 @@ def test_plant_wire_steps_and_encodes_exactly_as_the_plant_and_the_encoders():
     for k in range(300):
         u = tuple(0.02 * rng.standard_normal(4) + np.array([0.08, 0.0, 0.0, 0.0]))
         raw = CMD.encode(k * DT_NS, *u)
-        if k % 50 == 7:                          # a rejected command: the last one is held
+        if k % 50 in (0, 7):                     # a rejected command: the last one is held (zeros at k = 0)
             raw, u = ck.EMPTY, tuple(general.last_u)
             held += 1
         general.step(u, DT, truth=False)
@@ -70,21 +71,32 @@ def test_plant_wire_steps_and_encodes_exactly_as_the_plant_and_the_encoders():
         assert code == OK and t == general.t == compiled.t
         assert wire.state_out.bytes() == state_values_cdr(STATE, (k + 1) * DT_NS, k + 1, general.state_values(), 2, 5)
         assert wire.truth(k + 1, 2) == estimate_cdr(EST, (k + 1) * DT_NS, general.truth(), 2), f"step {k + 1}"
-    assert held == 6
+    assert held == 12
     assert np.array_equal(general.s, compiled.s)
 
 
-def test_plant_wire_reports_the_guard():
+def test_plant_wire_reports_the_guard_as_plant_step_does():
+    """Both flown step by step on a command that tips the helicopter over: the same guard at
+    the same step, the same time and state."""
+    from heli_sim.plant import guard_reason
     cfg = plant_config_from(_defaults("plant"), "")
-    plant = Plant(cfg, 0, 5.0)
-    wire = ck.PlantWire(plant, DT, DT_NS, 10.0)
-    for k in range(2000):
-        code, _ = wire.advance(CMD.encode(k * DT_NS, 0.5, 0.3, 0.3, 0.0), k + 1, 0, 0)
-        if code != OK:
+    general, compiled = Plant(cfg, 0, 20.0), Plant(cfg, 0, 20.0)
+    wire = ck.PlantWire(compiled, DT, DT_NS, 10.0)
+    u = (0.5, 0.3, 0.3, 0.0)
+    for k in range(3000):
+        try:
+            general.step(u, DT)
+            reason = None
+        except Diverged as exc:
+            reason = exc.reason
+        code, t = wire.advance(CMD.encode(k * DT_NS, *u), k + 1, 0, 0)
+        assert (code != OK) == (reason is not None), f"step {k}"
+        assert t == general.t
+        if reason is not None:
+            assert guard_reason(code, compiled.s) == reason
             break
-    assert code != OK
-    with pytest.raises(Diverged):               # the same state makes Plant.step's guard fire too
-        Plant(cfg, 0, 5.0).step((0.5, 0.3, 0.3, 0.0), DT * (k + 1))
+    assert reason is not None and k > 10
+    assert np.array_equal(general.s, compiled.s, equal_nan=True)
 
 
 def _flight(n: int):
@@ -206,8 +218,18 @@ def test_peek_reads_any_frame_id_and_either_byte_order_and_rejects_short_message
     assert (code, k) == (ck.VALID, 12) and le == raw       # re-encoded little-endian, frame "body"
     code, k, _ = inputs.take(_big_endian(CMD.encode(12 * DT_NS, 0.1, 0.9, 0.3, 0.4), "4d"), ck.COMMAND_IN)
     assert (code, k) == (ck.OUT_OF_RANGE, 12)
-    for short in (b"", b"\x00\x01\x00\x00", raw[:20]):
+    for short in (b"", b"\x00\x01\x00\x00", raw[:20], big[:16], big[:20], big[:-1]):
         assert inputs.take(short, ck.COMMAND_IN)[0] == ck.MALFORMED
+    assert inputs.take(raw[:20], ck.COMMAND_IN)[1] == 12          # the stamp is there: its step
+    garbled = bytearray(big)
+    for length in (b"\xff\xff\xff\xf0", b"\x00\x00\x00\x30"):      # a frame_id longer than the message
+        garbled[12:16] = length
+        assert inputs.take(bytes(garbled), ck.COMMAND_IN)[0] == ck.MALFORMED
+        assert inputs.take(bytes(garbled[:1]) + b"\x01" + bytes(garbled[2:]), ck.COMMAND_IN)[0] == ck.MALFORMED
+    for enc in (b"\x00\x07", b"\x00\x03", b"\x01\x01"):             # XCDR2, PL_CDR, not CDR
+        assert inputs.take(enc + raw[2:], ck.COMMAND_IN)[0] == ck.MALFORMED
+    code, k, _ = inputs.take(CMD.encode(-3 * DT_NS, 0.1, 0.2, 0.3, 0.4), ck.COMMAND_IN)
+    assert (code, k) == (ck.VALID, -3)                                  # a negative stamp, as step_of_ns
     # a stamp that is not a multiple of the period rounds to the nearest step, as stamps.step_of_ns
     assert inputs.take(CMD.encode(12 * DT_NS + DT_NS // 2 - 1, 0.1, 0.2, 0.3, 0.4), ck.COMMAND_IN)[1] == 12
     assert inputs.take(CMD.encode(12 * DT_NS + DT_NS // 2 + 1, 0.1, 0.2, 0.3, 0.4), ck.COMMAND_IN)[1] == 13
@@ -225,4 +247,5 @@ def test_encode_plan_covers_every_byte_but_padding_and_the_template():
         width = {ck.F64: 8, ck.U8: 1, ck.BOOL: 1, ck.U32: 4, ck.U64: 8}
         written = {int(off) + j for off, kind, _ in plan for j in range(width[int(kind)])}
         assert not written & set(enc.padding)
-        assert len(written) + len(enc.padding) + 16 + len(frame) + 1 <= size
+        fixed = 16 + len(frame) + 1 + sum(4 + len(v) + 1 for v in (strings or {}).values())
+        assert len(written) + len(enc.padding) + fixed == size, ros_type

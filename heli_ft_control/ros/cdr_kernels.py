@@ -10,15 +10,19 @@ therefore do one compiled call per message or per step instead of a dozen small 
 * :func:`controller_step`, :func:`plant_step`, :func:`truth_encode`, :func:`observer_measure_cdr`
   and :func:`observer_predict_cdr` decode the kept bytes, call the same core kernel as the
   in-process simulation (so the result is bit-identical) and write the outgoing message into
-  a preallocated buffer at offsets planned once from the message layout (:class:`Wire`).
+  a preallocated buffer at offsets planned once from the message layout (:class:`PlantWire`,
+  :class:`ControllerWire`, :class:`ObserverWire` hold the buffers and call them).
 
-Only little-endian messages take this path; the nodes convert a big-endian one (a user's
-node on another architecture) first (:func:`little_endian`). The bytes written are exactly
-:class:`heli_ft_control.ros.conversions.CdrEncoder`'s (tested). No rclpy here: kernels and
-numpy only, so ``python -m heli_ft_control.ros.cdr_kernels`` compiles them into the cache
-at build time (Makefile) like ``heli_ft_control.sim.warm``.
+Only little-endian messages take this path; a big-endian one (a user's node on another
+architecture) is re-encoded first (:meth:`Inputs.little_endian`). The bytes written are
+exactly :class:`heli_ft_control.ros.conversions.CdrEncoder`'s (tested). No rclpy here (the
+templates come from conversions, which imports the message packages), so
+``python -m heli_ft_control.ros.cdr_kernels`` compiles the calls into the cache at build
+time (Makefile) like ``heli_ft_control.sim.warm``.
 """
 from __future__ import annotations
+
+import struct
 
 import numpy as np
 
@@ -95,29 +99,46 @@ def encode(out, plan, stamp_ns, values, su8, sf64):
 
 
 # ---------------------------------------------------------------------- inputs
+@kernel(inline=True)
+def _u32_order(raw, pos, little):
+    if little:
+        return _u32(raw, pos)
+    return ((np.int64(raw[pos]) << 24) | (np.int64(raw[pos + 1]) << 16) | (np.int64(raw[pos + 2]) << 8)
+            | np.int64(raw[pos + 3]))
+
+
 @kernel
 def peek(raw, by, n_after, n_checked, tail_bytes, limit, dt_ns, su8, sf64):
     """(code, step) of a raw message: float64 fields at the tail (after ``n_after`` leading
     8-byte fields, e.g. HeliState.step), the first ``n_checked`` of them finite and within
     ``limit``; the tail must be ``tail_bytes`` long at least. ``by``: BY_STAMP (round(stamp /
-    dt), as stamps.step_of_ns) or BY_STEP_FIELD (the leading uint64). A NaN/Inf anywhere
-    gives NOT_FINITE, else a value beyond the limit OUT_OF_RANGE (as conversions.check_values)."""
-    if len(raw) < 16:
-        return MALFORMED, 0
-    if raw[1] != 1:
-        return BIG_ENDIAN, 0
-    pos = _tail(raw)
-    if pos < 0 or len(raw) < pos + tail_bytes:
-        return MALFORMED, 0
+    dt), as stamps.step_of_ns) or BY_STEP_FIELD (the leading uint64). A NaN/Inf among the
+    checked fields gives NOT_FINITE, else a value beyond the limit OUT_OF_RANGE (as
+    conversions.check_values). Plain CDR only (encapsulation 00 00 or 00 01): anything
+    else, or a message too short for its header, its frame_id or its tail, is MALFORMED,
+    with the stamp's step when the stamp is there (else -1). A big-endian message that is
+    long enough gives BIG_ENDIAN and the stamp's step (the caller re-encodes it)."""
+    n = len(raw)
+    if n < 12 or raw[0] != 0 or raw[1] > 1:
+        return MALFORMED, -1
+    little = raw[1] == 1
+    sec = _u32_order(raw, 4, little)
+    if sec >= 2 ** 31:
+        sec -= 2 ** 32
+    k_stamp = np.int64(np.rint((sec * NS_PER_S + _u32_order(raw, 8, little)) / dt_ns))
+    if n < 16:
+        return MALFORMED, k_stamp
+    pos = 16 + _u32_order(raw, 12, little)
+    pos += (-(pos - 4)) % 8
+    if n < pos + tail_bytes:
+        return MALFORMED, k_stamp
+    if not little:
+        return BIG_ENDIAN, k_stamp
+    k = k_stamp
     if by == BY_STEP_FIELD:
         k = np.int64(0)
         for j in range(8):
             k |= np.int64(raw[pos + j]) << (8 * j)
-    else:
-        sec = _u32(raw, 4)
-        if sec >= 2 ** 31:
-            sec -= 2 ** 32
-        k = np.int64(np.rint((sec * NS_PER_S + _u32(raw, 8)) / dt_ns))
     for j in range(8 * n_checked):
         su8[j] = raw[pos + 8 * n_after + j]
     code = VALID
@@ -344,7 +365,10 @@ class Inputs:
         MALFORMED (step unknown then)."""
         code, k = self.peek(raw, spec)
         if code == BIG_ENDIAN:
-            raw = self.little_endian(raw, spec)
+            le = self.little_endian(raw, spec)
+            if le is None:
+                return MALFORMED, k, raw
+            raw = le
             code, k = self.peek(raw, spec)
         return code, k, raw
 
@@ -363,16 +387,19 @@ class Inputs:
             return f"malformed CDR ({len(raw)} bytes)"
         return "not finite" if code == NOT_FINITE else f"a value beyond {self.limit:g} (out of range)"
 
-    def little_endian(self, raw: bytes, spec: tuple) -> bytes:
+    def little_endian(self, raw: bytes, spec: tuple) -> bytes | None:
         """A big-endian message re-encoded little-endian via the general reader (CdrReader):
-        the compiled path reads little-endian only."""
+        the compiled path reads little-endian only. None if it cannot be read."""
         if spec not in self._readers:
             from heli_ft_control.ros.conversions import CdrReader
             ros_type, frame = _TYPES[spec]
             self._readers[spec] = (CdrReader(ros_type), _encoder(ros_type, frame))
         reader, encoder = self._readers[spec]
-        stamp, vals = reader.read(raw)
-        return encoder.encode(stamp, *vals)
+        try:
+            stamp, vals = reader.read(raw)
+            return encoder.encode(stamp, *vals)
+        except (struct.error, ValueError, IndexError):       # not this type after all: MALFORMED
+            return None
 
 
 class PlantWire:
@@ -409,6 +436,8 @@ class PlantWire:
         """Integrate to t_k with the raw command (EMPTY: the held one); on OK HeliState of step
         k is written. (guard code, t_k); the plant's time is set."""
         b, out = self.b, self.state_out
+        if self._ks[0] is not self.plant.s or self._ks[1] is not self.plant.last_u:
+            self.bind(self.plant)              # Plant.step or reset rebound its arrays
         s, u, n, data, work = self._ks
         code, t = self._step(raw, s, u, self.plant.t, n, data, work, b.su8, b.sf64, k * self.dt_ns, k, rejected, late,
                              out.buf, out.plan, b.vals)
@@ -457,8 +486,7 @@ class ControllerWire:
 
     def bind(self, law) -> None:
         self.law = law
-        self._args = law.compiled_args()
-        air, params, thrust, dt, diag = self._args
+        air, params, thrust, dt, diag = law.compiled_args()
         b = self.b
         self._step = entry_point(controller_step, air, params, 0.0, EMPTY, EMPTY, EMPTY, thrust, dt, self.u, diag,
                                  self.sv, self.ref, self.yaw, self.est, b.su8, b.sf64, 0, self.cmd_out.buf,
@@ -467,7 +495,7 @@ class ControllerWire:
     def step(self, k: int, state: bytes, ref: bytes, est: bytes, rejected: int) -> tuple[int, float]:
         """control_step of step k from the raw inputs (est EMPTY: none); on OK the command and
         the diagnostics are in cmd_out and diag_out. control_step's (code, value)."""
-        air, params, thrust, dt, diag = self._args
+        air, params, thrust, dt, diag = self.law.compiled_args()      # current: a reset rebinds them
         b = self.b
         return self._step(air, params, k * self.dt, state, ref, est, thrust, dt, self.u, diag, self.sv, self.ref,
                           self.yaw, self.est, b.su8, b.sf64, k * self.dt_ns, self.cmd_out.buf, self.cmd_out.plan,

@@ -49,8 +49,9 @@ class ControllerNode(StateInput, HeliNode):
             raise ConfigError(f"parameter 'plugin': {exc}") from None
         except Exception as exc:  # noqa: BLE001 - the user's code: say whose and what
             raise ConfigError(f"parameter 'plugin': {self.plugin!r} failed to reset: {type(exc).__name__}: {exc}") from None
-        self.states: dict[int, tuple] = {}
-        self.refs: dict[int, tuple] = {}
+        # step -> input: raw little-endian bytes (a built-in law) or converted values (a plugin)
+        self.states: dict[int, object] = {}
+        self.refs: dict[int, object] = {}
         self.ests: dict[int, object] = {}
         self.next_k = 0
         self.tripped = False

@@ -35,8 +35,9 @@ class ObserverNode(StateInput, HeliNode):
         super().__init__("observer")
         self.observer = DisturbanceObserver(model_from(self.values), observer_config_from(self.values))
         self.realtime = self.values["realtime"]
-        self.states: dict[int, tuple] = {}
-        self.cmds: dict[int, tuple] = {}
+        # step -> input: raw little-endian bytes (lockstep) or unpacked values (real-time mode)
+        self.states: dict[int, object] = {}
+        self.cmds: dict[int, object] = {}
         self.last_cmd = (0.0, 0.0, 0.0, 0.0)
         self.next_k = 0
         self.measured = -1              # the last step whose state the observer took in
@@ -47,12 +48,11 @@ class ObserverNode(StateInput, HeliNode):
         self._read_cmd = CdrReader("heli_msgs/msg/ActuatorCommand")
         self._cdr = CdrEncoder("heli_msgs/msg/DisturbanceEstimate", "ned")
         # load the compiled kernels before the run, not at its first step: a throwaway observer
-        z = np.zeros(3)
-        warm = DisturbanceObserver(model_from(self.values), observer_config_from(self.values))
-        warm.measure(z, z, z)
-        warm.predict_values((0.0, 0.0, 0.0, 0.0), self.dt)
-        warm.update_values(z, z, z, np.zeros(4), self.dt)
-        if not self.realtime:
+        if self.realtime:
+            z = np.zeros(3)
+            warm = DisturbanceObserver(model_from(self.values), observer_config_from(self.values))
+            warm.update_values(z, z, z, np.zeros(4), self.dt)
+        else:
             self._compiled_setup()
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(ActuatorCommand, topics.COMMAND, self.on_cmd, LOCKSTEP_SUB_QOS, raw=True)

@@ -72,8 +72,10 @@ class PlantNode(HeliNode):
 
     def on_cmd(self, raw: bytes) -> None:
         code, k, raw = self.wire.inputs.take(raw, ck.COMMAND_IN)
-        if code == ck.MALFORMED:
-            self.reject(f"actuator command: malformed CDR ({len(raw)} bytes)")
+        if code == ck.MALFORMED:            # its step held, as for NaN, when its stamp could be read
+            if k >= 0:
+                self.invalid_for.add(k)
+            self.reject(f"actuator command{f' for step {k}' if k >= 0 else ''}: malformed CDR ({len(raw)} bytes)")
         elif code != ck.VALID:
             self.invalid_for.add(k)
             u = self._read_cmd.read(raw)[1]

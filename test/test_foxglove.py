@@ -123,6 +123,9 @@ def _check_stream(channels: dict, data: dict, bag: Path) -> int:
         assert live["header"] == log_time
     # transforms and tracking error arrived too
     assert data.get(channels["/tf"]["id"]) and data.get(channels["/heli/tracking_error"]["id"])
+    # each streamed state is paired with its own reference (sent before it), not by luck
+    assert len(data[channels["/heli/tracking_error"]["id"]]) >= 0.9 * len(got), (
+        len(data[channels["/heli/tracking_error"]["id"]]), len(got))
     err = json.loads(data[channels["/heli/tracking_error"]["id"]][-1][1])
     assert set(err) >= {"x", "y", "z", "norm", "step"}
     # every topic the shipped layout shows is advertised

@@ -92,7 +92,14 @@ def test_live_feed_carries_the_newest_samples_and_never_blocks(tmp_path):
         sender.offer(batch)
         got = receiver.drain()
         assert ("/heli/state", b"s4") in got and len([g for g in got if g[0] == "/heli/state"]) == 1
-        assert [g[1] for g in got if g[0] == ref] == [b"r3", b"r4", b"r5", b"r6"]      # the newest 4
+        # the state's own reference first, then the rest of the newest 4, all before the state
+        assert [g[1] for g in got if g[0] == ref] == [b"r4", b"r3", b"r5", b"r6"]
+        assert got.index((ref, b"r4")) < got.index(("/heli/state", b"s4"))
+        # the state's reference came in an earlier batch (the reference runs ahead): still sent first
+        sender.offer([(k, 1, ref, b"r%d" % k) for k in range(7, 40)], force=True)
+        receiver.drain()
+        sender.offer([(k, 0, "/heli/state", b"s%d" % k) for k in range(10, 20)], force=True)
+        assert receiver.drain() == [(ref, b"r19"), ("/heli/state", b"s19")]
         sender.offer(batch)                               # within the period: nothing sent
         assert receiver.drain() == []
         sender.offer(batch, force=True)                   # the run's last batches: always

@@ -142,6 +142,7 @@ class LiveStream:
         self.ref_path: list[tuple[float, float, float]] = []
         self.flown: list[tuple[float, float, float]] = []
         self._ref_count = 0
+        self._waiting = None            # (stamp, step, P, log time) of a state whose reference is not in yet
         self._last_path_step = None
         self._next_pose = 0.0
         self._next_scene = 0.0
@@ -172,9 +173,18 @@ class LiveStream:
         if d["header"] in self.refs:
             return                                               # sampled twice
         self.refs[d["header"]] = (d["position"], d["yaw"])       # matched to the state by stamp
+        if self._waiting is not None and self._waiting[0] == d["header"]:
+            stamp, k, p, log_time_ns = self._waiting             # the state came first (a bag's order)
+            self._waiting = None
+            self._log_error(k, p, self.refs[stamp][0], log_time_ns)
         self._ref_count += 1
         if self._ref_count % PATH_EVERY == 0 or self._sampled:
             self.ref_path.append(d["position"])
+
+    def _log_error(self, k: int, p, pd, log_time_ns: int) -> None:
+        e = (p[0] - pd[0], p[1] - pd[1], p[2] - pd[2])
+        self.error.log({"t": log_time_ns / NS_PER_S, "step": k, "x": e[0], "y": e[1], "z": e[2],
+                        "norm": math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)}, log_time=log_time_ns)
 
     def _on_state(self, raw: bytes, log_time_ns: int) -> None:
         self.server.broadcast_time(log_time_ns)
@@ -191,9 +201,10 @@ class LiveStream:
             self.flown.append(tuple(p))
             self._last_path_step = k
         if ref is not None:
-            e = (p[0] - ref[0][0], p[1] - ref[0][1], p[2] - ref[0][2])
-            self.error.log({"t": log_time_ns / NS_PER_S, "step": k, "x": e[0], "y": e[1], "z": e[2],
-                            "norm": math.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)}, log_time=log_time_ns)
+            self._log_error(k, p, ref[0], log_time_ns)
+            self._waiting = None
+        else:                   # its reference may come right after it: paired then
+            self._waiting = (stamp, k, tuple(p), log_time_ns)
         now = time.monotonic()
         if now < self._next_pose:
             return

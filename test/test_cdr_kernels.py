@@ -249,3 +249,24 @@ def test_encode_plan_covers_every_byte_but_padding_and_the_template():
         assert not written & set(enc.padding)
         fixed = 16 + len(frame) + 1 + sum(4 + len(v) + 1 for v in (strings or {}).values())
         assert len(written) + len(enc.padding) + fixed == size, ros_type
+
+
+def test_the_general_path_rejects_a_malformed_message_instead_of_raising():
+    """A plugin controller's and the real-time observer's inputs (CdrReader) count a message
+    too short for its type as rejected; the node goes on."""
+    pytest.importorskip("rclpy")
+    from heli_ft_control.ros.common import HeliNode
+    from heli_ft_control.ros.conversions import CdrReader
+
+    class Node:
+        def __init__(self) -> None:
+            self.why = []
+
+        def reject(self, what: str) -> None:
+            self.why.append(what)
+    node, reader = Node(), CdrReader("heli_msgs/msg/TrajectoryReference")
+    raw = REF.encode(7 * DT_NS, *([0.5] * 18))
+    assert HeliNode.read_input(node, reader, raw, "reference") == (7 * DT_NS, tuple([0.5] * 18))
+    assert HeliNode.read_input(node, reader, raw[:30], "reference") is None
+    assert HeliNode.read_input(node, reader, b"", "reference") is None
+    assert node.why == ["reference: malformed CDR (30 bytes)", "reference: malformed CDR (0 bytes)"]

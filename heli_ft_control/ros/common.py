@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 import os
 import signal
+import struct
 import sys
 import threading
 from typing import Any, Callable
@@ -118,6 +119,15 @@ class HeliNode(Node):
             return None, None
         return k, d
 
+    def read_input(self, reader, raw: bytes, what: str):
+        """``reader.read(raw)`` (a CdrReader), or None after rejecting a message too short for
+        its type ("malformed CDR"): a bad message is counted, it never ends the node."""
+        try:
+            return reader.read(raw)
+        except (struct.error, IndexError):
+            self.reject(f"{what}: malformed CDR ({len(raw)} bytes)")
+            return None
+
     def reject(self, what: str) -> None:
         self.rejected += 1
         if self.rejected <= 10 or self.rejected % 100 == 0:
@@ -130,7 +140,10 @@ class StateInput:
     CdrReader of HeliState), ``states``, ``next_k`` and ``process``."""
 
     def on_state(self, raw: bytes) -> None:
-        _, vals = self._read_state.read(raw)
+        got = self.read_input(self._read_state, raw, "state")
+        if got is None:
+            return
+        vals = got[1]
         k = vals[0]
         bad = check_values(vals[STATE_CHECKED], INPUT_RANGE)
         if bad is not None:

@@ -172,7 +172,10 @@ class ControllerNode(StateInput, HeliNode):
         if self._builtin:
             self._on_ref_raw(raw)
             return
-        stamp, vals = self._read_ref.read(raw)
+        got = self.read_input(self._read_ref, raw, "reference")
+        if got is None:
+            return
+        stamp, vals = got
         k = step_of_ns(stamp, self._dt_ns)
         bad = check_values(vals, INPUT_RANGE)
         if bad is not None:
@@ -186,7 +189,10 @@ class ControllerNode(StateInput, HeliNode):
         if self._builtin:
             self._on_est_raw(raw)
             return
-        stamp, vals = self._read_est.read(raw)
+        got = self.read_input(self._read_est, raw, "disturbance estimate")
+        if got is None:
+            return
+        stamp, vals = got
         k = step_of_ns(stamp, self._dt_ns)
         bad = check_values(vals[ESTIMATE_CHECKED], INPUT_RANGE)
         if bad is not None:

@@ -82,7 +82,10 @@ class ObserverNode(StateInput, HeliNode):
                 self.cmds[k] = raw
                 self.process()
             return
-        stamp, u = self._read_cmd.read(raw)
+        got = self.read_input(self._read_cmd, raw, "actuator command")
+        if got is None:
+            return
+        stamp, u = got
         k = step_of_ns(stamp, self._dt_ns)
         bad = check_values(u, INPUT_RANGE)
         if bad is not None:

@@ -270,3 +270,26 @@ def test_the_general_path_rejects_a_malformed_message_instead_of_raising():
     assert HeliNode.read_input(node, reader, raw[:30], "reference") is None
     assert HeliNode.read_input(node, reader, b"", "reference") is None
     assert node.why == ["reference: malformed CDR (30 bytes)", "reference: malformed CDR (0 bytes)"]
+
+
+def test_observer_wire_update_is_measure_then_predict_in_one_call():
+    v = _defaults("observer")
+    two = DisturbanceObserver(model_from(v), observer_config_from(v))
+    one = DisturbanceObserver(model_from(v), observer_config_from(v))
+    w2, w1 = ck.ObserverWire(two, DT, DT_NS, 1e6), ck.ObserverWire(one, DT, DT_NS, 1e6)
+    rng = np.random.default_rng(5)
+    for k, (s, _, _) in enumerate(_flight(200)):
+        vals = np.concatenate([s[n] for n in ("position", "velocity", "euler", "angular_velocity", "flapping")])
+        raw_state = state_values_cdr(STATE, k * DT_NS, k, vals.tolist(), 0, 0)
+        cmd = CMD.encode(k * DT_NS, *(0.01 * rng.normal(size=4) + np.array([0.08, 0, 0, 0])).tolist())
+        if k == 0:
+            w2.measure(raw_state)
+            w1.measure(raw_state)
+            want = w2.predict(cmd, 1, 0)
+            got = w1.update(ck.EMPTY, cmd, 1, 0)                # state_0 already taken in
+        else:
+            w2.measure(raw_state)
+            want = w2.predict(cmd, k + 1, 0)
+            got = w1.update(raw_state, cmd, k + 1, 0)
+        assert got == want, f"step {k}"
+    assert np.array_equal(one.z, two.z)

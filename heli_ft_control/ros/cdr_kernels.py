@@ -254,6 +254,18 @@ def observer_predict_cdr(cmd_raw, z, gains, prev, u, dt, air, su8, sf64, stamp_n
 
 
 @kernel
+def observer_update_cdr(state_raw, cmd_raw, z, gains, prev, started, u, dt, air, su8, sf64, stamp_ns, rejected, out,
+                        plan, vals, z_to_message):
+    """observer_measure_cdr of the raw state (``len(state_raw) == 0``: none) then
+    observer_predict_cdr of the raw command, in one call. Returns started."""
+    if len(state_raw) > 0:
+        started = observer_measure_cdr(state_raw, z, prev, started, su8, sf64, vals)
+    observer_predict_cdr(cmd_raw, z, gains, prev, u, dt, air, su8, sf64, stamp_ns, rejected, out, plan, vals,
+                         z_to_message)
+    return started
+
+
+@kernel
 def estimate_encode(z, su8, sf64, stamp_ns, rejected, out, plan, vals, z_to_message):
     """DisturbanceEstimate of the observer state z (DisturbanceObserver.values order)."""
     flat = z.ravel()
@@ -540,6 +552,8 @@ class ObserverWire:
                                     0, 0, out.buf, out.plan, b.vals, self.z_to_message)
         self._encode = entry_point(estimate_encode, z, b.su8, b.sf64, 0, 0, out.buf, out.plan, b.vals,
                                    self.z_to_message)
+        self._update = entry_point(observer_update_cdr, EMPTY, EMPTY, z, gains, prev, started, self.u, self.dt, air,
+                                   b.su8, b.sf64, 0, 0, out.buf, out.plan, b.vals, self.z_to_message)
 
     def measure(self, raw: bytes) -> None:
         """Take in the raw state (observer_measure)."""
@@ -553,6 +567,15 @@ class ObserverWire:
         z, gains, prev, _, air = self.obs.compiled_args()
         self._predict(raw, z, gains, prev, self.u, self.dt, air, b.su8, b.sf64, k * self.dt_ns, rejected, out.buf,
                       out.plan, b.vals, self.z_to_message)
+        return out.bytes()
+
+    def update(self, state: bytes, cmd: bytes, k: int, rejected: int) -> bytes:
+        """:meth:`measure` of the raw state (EMPTY: none) then :meth:`predict` of estimate_k
+        from the raw command u_{k-1}, in one call."""
+        b, out = self.b, self.out
+        z, gains, prev, started, air = self.obs.compiled_args()
+        self.obs.set_started(self._update(state, cmd, z, gains, prev, started, self.u, self.dt, air, b.su8, b.sf64,
+                                          k * self.dt_ns, rejected, out.buf, out.plan, b.vals, self.z_to_message))
         return out.bytes()
 
     def estimate(self, k: int, rejected: int) -> bytes:
@@ -569,6 +592,7 @@ class ObserverWire:
         self.measure(zero_message(STATE_IN))
         self.estimate(0, 0)
         self.predict(zero_message(COMMAND_IN), 1, 0)
+        self.update(zero_message(STATE_IN), zero_message(COMMAND_IN), 2, 0)
         self.bind(keep)
 
 

@@ -103,13 +103,7 @@ class ObserverNode(StateInput, HeliNode):
             return
         while True:
             k = self.next_k                 # the estimate to publish next
-            if self.measured == k - 2:      # state_{k-1} still to take in
-                raw = self.states.pop(k - 1, None)
-                if raw is None:
-                    return
-                self.wire.measure(raw)
-                self.measured = k - 1
-            elif k == 0:                    # estimate_0: the first measurement's (zero)
+            if k == 0:                      # estimate_0: the first measurement's (zero)
                 raw = self.states.pop(0, None)
                 if raw is None:
                     return
@@ -117,17 +111,20 @@ class ObserverNode(StateInput, HeliNode):
                 self.measured = 0
                 self.pub.publish(self.wire.estimate(0, self.rejected))
                 self.next_k = 1
-            elif k > self.n_steps:          # the run has N + 1 steps: no estimate after t_N
+                continue
+            if k > self.n_steps:            # the run has N + 1 steps: no estimate after t_N
                 return
-            else:                           # estimate_k from state_{k-1} (taken in) and u_{k-1}
-                raw = self.cmds.pop(k - 1, None)
-                if raw is None:
-                    return
-                self.pub.publish(self.wire.predict(raw, k, self.rejected))
-                self.next_k = k + 1
-                if self.cmds:
-                    for old in [j for j in self.cmds if j < k - 1]:
-                        del self.cmds[old]
+            # estimate_k from state_{k-1} and u_{k-1}: the state taken in and the prediction
+            # in one call once both are in (state_0 was taken in for estimate_0)
+            if k - 1 not in self.cmds or (self.measured == k - 2 and k - 1 not in self.states):
+                return
+            state = self.states.pop(k - 1) if self.measured == k - 2 else ck.EMPTY
+            self.pub.publish(self.wire.update(state, self.cmds.pop(k - 1), k, self.rejected))
+            self.measured = k - 1
+            self.next_k = k + 1
+            if self.cmds:
+                for old in [j for j in self.cmds if j < k - 1]:
+                    del self.cmds[old]
 
     def _publish(self, k: int, values: list) -> None:
         self.pub.publish(estimate_values_cdr(self._cdr, k * self._dt_ns, values, self.rejected))

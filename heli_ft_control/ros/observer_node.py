@@ -3,12 +3,12 @@
 The estimate of step k integrates the observer over [t_{k-1}, t_k] with the model at
 state_{k-1} and the command u_{k-1} applied over that interval (matched by stamp): it
 needs nothing of state_k. In lockstep the node therefore publishes estimate_k as soon as
-u_{k-1} is in (estimate_0 on state_0), while the plant integrates the same interval, and
-takes state_k in afterwards; the observer is off the lockstep's critical path, and every
+u_{k-1} is in (estimate_0 on state_0), while the plant integrates the same interval,
+taking state_{k-1} in in the same call; the observer is off the lockstep's critical path, and every
 estimate is the one the in-process simulation computes (docs/GRAPH.md, "Speed of the
 graph"). In real-time mode estimate_k waits for state_k, and a missing u_{k-1} is replaced
 by the last command received. In lockstep, inputs are checked in place and kept raw, and
-the measurement and the prediction (with the estimate's encoding) are one compiled call each
+the measurement, the prediction and the estimate's encoding are one compiled call
 (ros/cdr_kernels.py; docs/GRAPH.md, "The critical path"); in real-time mode they are
 unpacked as tuples. The estimate goes out as raw CDR.
 """

@@ -280,36 +280,17 @@ def estimate_encode(z, su8, sf64, stamp_ns, rejected, out, plan, vals, z_to_mess
 _KIND = {"d": F64, "B": U8, "?": BOOL, "I": U32, "Q": U64}
 
 
-def field_offsets(ros_type: str, frame_id: str = "", strings: dict[str, str] | None = None) -> tuple[dict, int]:
-    """({field: (byte offset in the raw message, struct code, count)}, size) of a flat type
-    in little-endian CDR, with the given frame_id and fixed string values (as CdrEncoder)."""
-    from heli_ft_control.bag.cdr import layout_plan
-    from heli_ft_control.bag.msgdefs import full_msgdef
-    strings = dict(strings or {})
-    strings["header.frame_id"] = frame_id
-    plan = layout_plan(full_msgdef(ros_type))
-    if plan is None:
-        raise ValueError(f"{ros_type} is not a flat message")
-    out, pos = {}, 0
-    for name, kind, f, size, count in plan:
-        pos += (-pos) % (4 if kind in ("time", "string") else size)
-        out[name] = (4 + pos, f, count)
-        pos += 8 if kind == "time" else (4 + len(strings[name].encode()) + 1) if kind == "string" else size * count
-    return out, 4 + pos
-
-
-def encode_plan(ros_type: str, frame_id: str = "", strings: dict[str, str] | None = None,
-                skip: tuple[str, ...] = ()) -> tuple[np.ndarray, int]:
-    """(plan, size) for :func:`encode`: every field after the header but the strings and
-    ``skip``, in message order, array elements one by one; values[i] feeds the i-th."""
-    offsets, size = field_offsets(ros_type, frame_id, strings)
+def encode_plan(ros_type: str, frame_id: str = "", strings: dict[str, str] | None = None) -> tuple[np.ndarray, int]:
+    """(plan, size) for :func:`encode`: every field after the header but the strings, in
+    message order, array elements one by one; values[i] feeds the i-th. Offsets from
+    conversions.field_offsets, the layout CdrEncoder packs."""
+    from heli_ft_control.ros.conversions import field_offsets
+    offsets, _, size = field_offsets(ros_type, {**(strings or {}), "header.frame_id": frame_id})
     rows = []
-    for name, (off, f, count) in offsets.items():
-        if name.startswith("header") or f == "" or name in skip:
-            continue
-        width = {"d": 8, "B": 1, "?": 1, "I": 4, "Q": 8}[f]
-        for i in range(count):
-            rows.append((off + i * width, _KIND[f], len(rows)))
+    for name, (off, kind, f, width, count) in offsets.items():
+        if kind in ("prim", "array"):
+            for i in range(count):
+                rows.append((off + i * width, _KIND[f], len(rows)))
     return np.array(rows, dtype=np.int64).reshape(-1, 3), size
 
 

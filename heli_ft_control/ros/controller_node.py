@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
-
 from heli_msgs.msg import (ActuatorCommand, ControllerDiagnostics, DisturbanceEstimate, HeliState, RunStatus,
                            TrajectoryReference)
 
@@ -24,8 +22,6 @@ from heli_ft_control import topics
 from heli_ft_control.config import controller_config_from, model_from
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.control.controllers import MODE_CODES, TrackingLaw, guard_message
-from heli_ft_control.control.observer import DisturbanceEstimateValue
-from heli_ft_control.control.reference import ReferenceSample
 from heli_ft_control.control.plugins import load_controller
 from heli_ft_control.records import VehicleState
 from heli_ft_control.ros import cdr_kernels as ck
@@ -68,26 +64,11 @@ class ControllerNode(StateInput, HeliNode):
         self._diag_cdr = CdrEncoder("heli_msgs/msg/ControllerDiagnostics", "ned", {"guard_reason": ""})
         if self._builtin:
             self._compiled_setup()
-        elif not self.plugin:
-            self._warm_up()
         self.create_subscription(HeliState, topics.STATE, self.on_state, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(TrajectoryReference, topics.REFERENCE, self.on_ref, LOCKSTEP_SUB_QOS, raw=True)
         self.create_subscription(DisturbanceEstimate, topics.ESTIMATE, self.on_est, LOCKSTEP_SUB_QOS, raw=True)
         self.ready_when([self.cmd_pub], [topics.STATE, topics.REFERENCE]
                         + ([topics.ESTIMATE] if self.controller.uses_estimate else []))
-
-    def _warm_up(self) -> None:
-        """Load the built-in law's compiled kernels before the run, not at its first step
-        (docs/GRAPH.md, "Speed of the graph"): one step of a throwaway law at hover. Not done
-        for a plugin, whose compute may have side effects."""
-        law = load_controller(self.mode)
-        law.reset(model_from(self.values), controller_config_from(self.values), self.dt)
-        z = np.zeros(3)
-        est = DisturbanceEstimateValue(z, z, z, z, z, z) if law.uses_estimate else None
-        try:
-            law.compute(0.0, VehicleState(z, z, z, z), ReferenceSample(t=0.0, pos=np.zeros((5, 3))), est)
-        except Diverged:
-            pass
 
     # ------------------------------------------------------------------ a built-in law: one compiled call
     # per message and per step (ros/cdr_kernels.py; docs/GRAPH.md, "The critical path"): inputs
@@ -102,24 +83,12 @@ class ControllerNode(StateInput, HeliNode):
         law.reset(model_from(self.values), controller_config_from(self.values), self.dt)
         self.wire.warm(law)
 
-    def _on_state_raw(self, raw: bytes) -> None:
-        k, raw = self.wire.inputs.accept(raw, ck.STATE_IN, "state", self.reject)
-        if k is not None and k >= self.next_k and k not in self.states:
-            self.states[k] = raw
-            self._process_raw()
-
-    def _on_ref_raw(self, raw: bytes) -> None:
-        k, raw = self.wire.inputs.accept(raw, ck.REFERENCE_IN, "reference", self.reject)
-        if k is not None and k >= self.next_k:
-            if k not in self.refs:
-                self.refs[k] = raw
-            self._process_raw()
-
-    def _on_est_raw(self, raw: bytes) -> None:
-        k, raw = self.wire.inputs.accept(raw, ck.ESTIMATE_IN, "disturbance estimate", self.reject)
-        if k is not None and k >= self.next_k:
-            if k not in self.ests:
-                self.ests[k] = raw
+    def _keep_raw(self, raw: bytes, spec: tuple, what: str, kept: dict) -> None:
+        """A raw input checked (rejected and counted if bad) and kept for its step, which is
+        then processed if it is complete."""
+        k, raw = self.wire.inputs.accept(raw, spec, what, self.reject)
+        if k is not None and k >= self.next_k and k not in kept:
+            kept[k] = raw
             self._process_raw()
 
     def _process_raw(self) -> None:
@@ -160,7 +129,7 @@ class ControllerNode(StateInput, HeliNode):
     # ------------------------------------------------------------------ a plugin: the general path
     def on_state(self, raw: bytes) -> None:
         if self._builtin:
-            self._on_state_raw(raw)
+            self._keep_raw(raw, ck.STATE_IN, "state", self.states)
         else:
             StateInput.on_state(self, raw)
 
@@ -170,7 +139,7 @@ class ControllerNode(StateInput, HeliNode):
 
     def on_ref(self, raw: bytes) -> None:
         if self._builtin:
-            self._on_ref_raw(raw)
+            self._keep_raw(raw, ck.REFERENCE_IN, "reference", self.refs)
             return
         got = self.read_input(self._read_ref, raw, "reference")
         if got is None:
@@ -187,7 +156,7 @@ class ControllerNode(StateInput, HeliNode):
 
     def on_est(self, raw: bytes) -> None:
         if self._builtin:
-            self._on_est_raw(raw)
+            self._keep_raw(raw, ck.ESTIMATE_IN, "disturbance estimate", self.ests)
             return
         got = self.read_input(self._read_est, raw, "disturbance estimate")
         if got is None:

@@ -21,35 +21,46 @@ from heli_ft_control.stamps import NS_PER_S
 _ENCAPSULATION_LE = b"\x00\x01\x00\x00"       # CDR, little endian, no options
 
 
-def _layout(ros_type: str, strings: dict[str, str]) -> tuple[str, list, list[int]]:
-    """(struct format after the 4-byte encapsulation, plan, offsets of the padding bytes) of a
-    flat type in little-endian CDR.
+def field_offsets(ros_type: str, strings: dict[str, str]) -> tuple[dict, list, int]:
+    """({field: (byte offset in the raw message, kind, struct code, size, count)}, layout plan,
+    message size) of a flat type in little-endian CDR; string fields take the fixed values in
+    ``strings`` (``header.frame_id`` included), whose lengths fix the layout.
 
-    Alignment is relative to the payload (after the encapsulation), as in Fast CDR. String
-    fields take the fixed value given in ``strings`` (their length fixes the layout)."""
+    Alignment is relative to the payload (after the 4-byte encapsulation), as in Fast CDR.
+    The one walk of a layout: :class:`CdrEncoder`'s struct format and the compiled nodes'
+    encode plans (ros/cdr_kernels.py) both come from it."""
     from heli_ft_control.bag.cdr import layout_plan
     from heli_ft_control.bag.msgdefs import full_msgdef
     plan = layout_plan(full_msgdef(ros_type))
     if plan is None:
         raise ValueError(f"{ros_type} is not a flat message")
-    fmt, pos, padding = [], 0, []
+    out, pos = {}, 0
     for name, kind, f, size, count in plan:
-        align = 4 if kind in ("time", "string") else size
-        pad = (-pos) % align
-        if pad:
-            fmt.append(f"{pad}x")
-            padding.extend(range(4 + pos, 4 + pos + pad))
-        pos += pad
+        pos += (-pos) % (4 if kind in ("time", "string") else size)
+        out[name] = (4 + pos, kind, f, size, count)
+        pos += 8 if kind == "time" else (4 + len(strings[name].encode()) + 1) if kind == "string" else size * count
+    return out, plan, 4 + pos
+
+
+def _layout(ros_type: str, strings: dict[str, str]) -> tuple[str, list, list[int]]:
+    """(struct format after the 4-byte encapsulation, plan, offsets of the padding bytes) of a
+    flat type in little-endian CDR (:func:`field_offsets`)."""
+    offsets, plan, size = field_offsets(ros_type, strings)
+    fmt, pos, padding = [], 4, []
+    for name, (off, kind, f, width, count) in offsets.items():
+        if off > pos:
+            fmt.append(f"{off - pos}x")
+            padding.extend(range(pos, off))
         if kind == "time":
             fmt.append("iI")
-            pos += 8
+            pos = off + 8
         elif kind == "string":
             n = len(strings[name].encode()) + 1
             fmt.append(f"I{n}s")
-            pos += 4 + n
+            pos = off + 4 + n
         else:
             fmt.append(f"{count}{f}")
-            pos += size * count
+            pos = off + width * count
     return "".join(fmt), plan, padding
 
 

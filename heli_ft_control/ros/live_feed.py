@@ -70,9 +70,9 @@ class FeedSender:
         own = state[-1][0] if state else None
         if own is not None and own in self._refs:
             refs = [(own, self._refs[own])] + [r for r in refs if r[0] != own]
-        for topic, datas in [(topics.REFERENCE, refs)] + list(newest.items()):
+        for topic, datas in [(topics.REFERENCE, refs)] + [(t, d[-DEPTH.get(t, 1):]) for t, d in newest.items()]:
             head = bytes((INDEX[topic],))
-            for _, data in datas[-DEPTH.get(topic, 1):] if topic != topics.REFERENCE else datas:
+            for _, data in datas:
                 try:
                     self.sock.sendto(head + bytes(data), self.path)
                 except OSError:          # no bridge bound (yet/any more), or its buffer is full

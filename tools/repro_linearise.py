@@ -42,16 +42,17 @@ N = 16
 
 
 class LoopMap:
-    """x_k -> x_k+1 of the closed loop at hover, for one controller and tau_f."""
+    """x_k -> x_k+1 of the closed loop at hover, for one controller and tau_f (and optionally
+    the model uncertainty Delta of one seed; wind stays off)."""
 
-    def __init__(self, mode: str, tau_f: float):
+    def __init__(self, mode: str, tau_f: float, seed: int = 0, uncertainty: float = 0.0):
         cfg = load_run_config(ROOT / "config" / "scenario.yaml")
-        plant_cfg = replace(cfg.plant, servo_lag=float(tau_f), uncertainty=0.0,
+        plant_cfg = replace(cfg.plant, servo_lag=float(tau_f), uncertainty=float(uncertainty),
                             wind=replace(cfg.plant.wind, enabled=False),
                             guard_angle=np.radians(89.9), guard_position=1e9)
         self.cfg = replace(cfg, plant=plant_cfg, controller=replace(cfg.controller, guard_angle=np.radians(89.9)))
         self.dt = self.cfg.control_period
-        self.plant = Plant(self.cfg.plant, 0, 1.0)
+        self.plant = Plant(self.cfg.plant, seed, 1.0)   # the seed draws Delta (none when uncertainty is 0)
         self.plant.track_truth = False
         self.ctrl = load_controller(mode)
         self.ctrl.reset(self.cfg.model, self.cfg.controller, self.dt)

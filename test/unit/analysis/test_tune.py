@@ -3,14 +3,13 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 import yaml
+from signals import default_sigint
 
 from heli_ft_control.analysis.tune import heldout_spec, load_tune_spec, objective_of, overrides_of, run_tune
 from heli_ft_control.errors import ConfigError
@@ -115,7 +114,7 @@ def test_the_held_out_study_spec_names_the_held_out_seeds(tmp_path, held, seeds)
 
 def _cli(args, env, **kw):
     return subprocess.Popen([sys.executable, "-m", "heli_ft_control.cli.tune", *args], env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint, **kw)
 
 
 @pytest.mark.slow
@@ -125,26 +124,17 @@ def test_a_tuning_interrupted_by_sigint_resumes_to_the_same_result(tmp_path):
     whole = _cli([str(spec), "--out", str(tmp_path / "whole")], env)
     out, err = whole.communicate(timeout=600)
     assert whole.returncode == 0, out + err
-    part = _cli([str(spec), "--out", str(tmp_path / "part")], env)
+    # a SIGINT mid-tuning at a known point: the toy signals its own process at the 13th run,
+    # the first of trial 7 (2 runs per trial, one process), so 6 trials are complete
+    part = _cli([str(spec), "--out", str(tmp_path / "part")], {**env, "TUNE_TOY_SIGINT_AT": "13"})
     db = tmp_path / "part" / "tune.db"
-    deadline = time.monotonic() + 300
     import sqlite3
-    while time.monotonic() < deadline:          # interrupt once some trials are stored, mid-tuning
-        time.sleep(0.2)
-        try:
-            with sqlite3.connect(db) as con:
-                n = con.execute("select count(*) from trials where state = 'COMPLETE'").fetchone()[0]
-        except sqlite3.Error:
-            continue
-        if n >= 5:
-            break
-    part.send_signal(signal.SIGINT)
-    out, err = part.communicate(timeout=120)
+    out, err = part.communicate(timeout=600)
     assert part.returncode == 130, out + err
     assert "--resume" in err
     with sqlite3.connect(db) as con:
         n = con.execute("select count(*) from trials where state = 'COMPLETE'").fetchone()[0]
-    assert 5 <= n < 16
+    assert n == 6, n
     res = _cli([str(spec), "--out", str(tmp_path / "part"), "--resume"], env)
     out, err = res.communicate(timeout=600)
     assert res.returncode == 0, out + err

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from signals import default_sigint
 
 from heli_ft_control.cli.study import main as study_main
 from heli_ft_control.config import load_run_config, read_param_file, write_param_file
@@ -171,14 +172,6 @@ def _wait_for_runs(out: Path, proc: subprocess.Popen, n: int) -> int:
     raise AssertionError(f"the study ended (exit {proc.returncode}) before {n} runs were on disk")
 
 
-def _default_sigint() -> None:
-    """In the study's process before exec: SIGINT back to its default action. A test runner
-    started in the background by a shell (``make test &``, nohup) ignores SIGINT, and an
-    ignored signal stays ignored across exec, so Python would install no KeyboardInterrupt
-    handler and the study would run to the end (seen in CI as exit 0 instead of 130)."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("sig, jobs", [(signal.SIGKILL, "1"), (signal.SIGINT, "2")])
 def test_killed_study_resumes_to_the_uninterrupted_table(baseline, tmp_path, sig, jobs):
@@ -186,7 +179,7 @@ def test_killed_study_resumes_to_the_uninterrupted_table(baseline, tmp_path, sig
     total = 60
     out = tmp_path / "killed"
     proc = subprocess.Popen(study_cmd(spec, out, "--jobs", jobs), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True, preexec_fn=_default_sigint)
+                            text=True, start_new_session=True, preexec_fn=default_sigint)
     try:
         _wait_for_runs(out, proc, 6)
         proc.send_signal(sig)

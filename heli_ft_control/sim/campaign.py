@@ -1,4 +1,5 @@
-"""Batch runs: every (config, seed, controller) of a campaign, on K worker processes.
+"""Batch runs: every (config, seed, controller) of a campaign, on K worker processes
+(``sim.pool.imap``, the executor a study's runs go through as well).
 
 ``run(configs, seeds, controllers, jobs)`` returns one ``RunSummary`` per run (metrics,
 divergence time and reason, timing), in the order configs x seeds x controllers, without
@@ -9,13 +10,12 @@ from __future__ import annotations
 
 import sys
 import time
-from collections import deque
-from concurrent.futures import ProcessPoolExecutor
 from typing import Iterable, Iterator, Sequence
 
 from heli_ft_control.config import RunConfig
 from heli_ft_control.records import RunSummary
 from heli_ft_control.sim.closed_loop import run as run_one
+from heli_ft_control.sim.pool import imap
 
 
 def _task(task: tuple[RunConfig, int, str, bool]) -> RunSummary:
@@ -54,25 +54,9 @@ def iterate(configs: RunConfig | Sequence[RunConfig], seeds: Iterable[int], cont
     from tqdm import tqdm
     bar = tqdm(total=n, desc="runs", unit="run", disable=not show, file=sys.stderr, smoothing=0.1)
     try:
-        if jobs == 1 or n <= 1:
-            for t in tasks:
-                r = _task(t)
-                bar.update(1)
-                yield r
-            return
-        window = 4 * jobs
-        with ProcessPoolExecutor(max_workers=min(jobs, n)) as pool:
-            pending: deque = deque()
-            for t in tasks:
-                pending.append(pool.submit(_task, t))
-                if len(pending) >= window:
-                    r = pending.popleft().result()
-                    bar.update(1)
-                    yield r
-            while pending:
-                r = pending.popleft().result()
-                bar.update(1)
-                yield r
+        for _, r in imap(_task, tasks, max(1, min(jobs, n))):
+            bar.update(1)
+            yield r
     finally:
         bar.close()
 

@@ -11,6 +11,7 @@ from pathlib import Path
 from heli_ft_control import __version__
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.records import RunResult
+from heli_ft_control.sim.pool import ignore_sigint, imap
 from heli_ft_control.study.spec import Point, Study
 from heli_ft_control.study.store import load_runs, prepare_out, save_run
 from heli_ft_control.study.table import write_tables
@@ -19,9 +20,7 @@ from heli_ft_control.study.table import write_tables
 def _execute(point: Point) -> dict:
     """Run one point and return its tidy row (plus '_wall_time'). The only place a run is executed.
 
-    record=True: the effort and chattering metrics need the command history. With the batch runner
-    ``heli_ft_control.sim.campaign.run`` this line becomes
-    ``res = campaign.run([point.cfg], [point.seed], [point.controller], keep_trajectories=True)[0].result``."""
+    record=True: the effort and chattering metrics need the command history."""
     from heli_ft_control.sim.closed_loop import run
     t0 = time.perf_counter()
     res = run(point.cfg, point.spec or point.controller, record=True)
@@ -51,25 +50,9 @@ def _progress(total: int, initial: int, diverged: int, mode: str):
     return bar
 
 
-def ignore_sigint() -> None:
-    """Workers leave Ctrl-C to the study process, which stops after the running tasks."""
-    import signal
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def _iter_local(todo: list[Point], jobs: int):
-    if jobs <= 1:
-        for p in todo:
-            yield p, _execute(p)
-        return
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    pool = ProcessPoolExecutor(max_workers=jobs, initializer=ignore_sigint)
-    try:
-        futs = {pool.submit(_execute, p): p for p in todo}
-        for fut in as_completed(futs):
-            yield futs[fut], fut.result()
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    """(point, row) as each run finishes: the executor campaigns use (``sim.pool``)."""
+    yield from imap(_execute, todo, jobs, ordered=False, initializer=ignore_sigint)
 
 
 SCHEDULER_RE = re.compile(r"^(tcp|tls|inproc|ucx)://[^\s/:]+(:\d{1,5})?$|^(tcp|tls)://\[[0-9a-fA-F:]+\](:\d{1,5})?$")

@@ -4,7 +4,7 @@ python benchmarks/bench_null_graph.py [--controller ft_do|ft|bs] [--duration S] 
                                       [--config FILE] [--use-sim-time] [--swap NODE,...]
 
 The null graph (benchmarks/null_graph/null_node.py) is the real graph without its work:
-the same five processes, node names and parameter file (written by sil's own run_params,
+the same five processes, node names and parameter file (written by the launcher's run_params,
 so use_sim_time and every override are the same), topics, types, QoS, raw subscriptions,
 events executor and stamp matching, but no math, ready-made CDR messages and a recorder
 that only counts. The real graph runs through ``sil`` as benchmarks/bench_graph.py does.
@@ -38,9 +38,9 @@ from bench_graph import cpu_seconds
 
 from heli_ft_control import topics
 from heli_ft_control.bag.read import read_run
-from heli_ft_control.cli.sil import run_params
 from heli_ft_control.config import COMMON, default_config_path, load_run_config, read_param_file, write_param_file
 from heli_ft_control.ros.domain import graph_environment, lease_domain
+from heli_ft_control.ros.launcher.plan import run_params
 from heli_ft_control.ros.launcher.processes import NodeProcesses
 from heli_ft_control.ros.launcher.watcher import StatusWatcher
 from heli_ft_control.topics import NODES as START_ORDER

@@ -8,7 +8,7 @@ ros2 launch heli_ft_control sil.launch.py [controller:=ft_do|ft|bs] [seed:=N] [p
 ``sil --scenario NAME`` does.
 
 The five nodes of ``heli_ft_control.topics.NODES`` get the parameter file that
-``heli_ft_control.cli.sil.run_params`` writes (the config with the same overrides as
+``heli_ft_control.ros.launcher.plan.run_params`` writes (the config with the same overrides as
 ``sil``), in ``<out>/sil-<time>-seed<N>/logs/<controller>/params.yaml``; the bag goes to
 ``<out>/sil-<time>-seed<N>/<controller>/``. The graph gets a free ROS_DOMAIN_ID (unless
 ROS_DOMAIN_ID is set) and loopback discovery (unless ROS_AUTOMATIC_DISCOVERY_RANGE is
@@ -27,9 +27,9 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from heli_ft_control.cli.sil import run_params, scenario_params
 from heli_ft_control.config import default_config_path, load_run_config
 from heli_ft_control.ros.domain import lease_domain
+from heli_ft_control.ros.launcher.plan import run_params, scenario_params
 from heli_ft_control.topics import NODES
 from launch import LaunchDescription
 

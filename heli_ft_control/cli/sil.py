@@ -26,53 +26,25 @@ import os
 import re
 import shlex
 import shutil
-import signal
 import socket
-import subprocess
 import sys
-import tempfile
 import time
-from datetime import datetime, timezone
 from pathlib import Path
 
-from heli_ft_control import topics
 from heli_ft_control.analysis.report import comparison, console_table, run_label, write_tables
-from heli_ft_control.bag.read import read_run
-from heli_ft_control.bag.recover import is_unclosed, recover
 from heli_ft_control.bag.timing import format_timing
-from heli_ft_control.config import (
-    COMMON,
-    SCHEMA_BY_NAME,
-    check_value,
-    default_config_path,
-    load_run_config,
-    mode_overrides,
-    parse_cpus,
-    read_param_file,
-    resolve,
-    write_param_file,
-)
+from heli_ft_control.config import COMMON, SCHEMA_BY_NAME, check_value, default_config_path, load_run_config, parse_cpus
 from heli_ft_control.control.controllers import MODES
 from heli_ft_control.control.laws import PAPER
 from heli_ft_control.control.plugins import check_controller
-from heli_ft_control.errors import BagError, ConfigError
-from heli_ft_control.ros.domain import dds_defaults, graph_environment, lease_domain
+from heli_ft_control.errors import ConfigError
+from heli_ft_control.ros.domain import dds_defaults, graph_environment
+from heli_ft_control.ros.launcher.batch import Domains, Flown, batch_folder, make_batch, read_bags, recover_unclosed, stop_requests
 from heli_ft_control.ros.launcher.external import ExternalNode
+from heli_ft_control.ros.launcher.plan import RunPlan, live_feed_path, plan_run, scenario_params
 from heli_ft_control.ros.launcher.processes import executable
 from heli_ft_control.ros.launcher.run import RunOutcome, run_graph
-from heli_ft_control.ros.launcher.watcher import WATCHER
-from heli_ft_control.status import TIMING_INVALID
 from heli_ft_control.topics import NODES
-
-
-def git_commit() -> str:
-    """The package's git commit (recorded in the bag), or '' outside a checkout."""
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
-                             cwd=Path(__file__).resolve().parent)
-        return out.stdout.strip() if out.returncode == 0 else ""
-    except (OSError, subprocess.SubprocessError):
-        return ""
 
 
 class Progress:
@@ -97,76 +69,6 @@ class Progress:
     def close(self) -> None:
         if self.enabled:
             sys.stderr.write("\n")
-
-
-def sim_time_overrides() -> dict[str, dict]:
-    """use_sim_time of the built-in nodes (docs/GRAPH.md, "Speed of the graph").
-
-    They match their inputs by header stamp and never read ROS time, so sil does not turn
-    use_sim_time on for them: the /clock subscription it adds to each (rclpy's TimeSource)
-    costs CPU and wall time at every step (``benchmarks/bench_null_graph.py --use-sim-time``;
-    docs/PERFORMANCE.md). A config file
-    may still set it; the plant, which publishes /clock for the user's use_sim_time nodes,
-    never runs on simulated time."""
-    return {COMMON: {}, "plant": {"use_sim_time": False}}
-
-
-def scenario_params(name: str, out: Path) -> Path:
-    """The parameter file of scenario ``name`` (its values over its base file), written to
-    ``out/scenarios/<name>.yaml``; every node of the run reads it (through the run's file)."""
-    from heli_ft_control.scenarios import load_scenario
-    scn = load_scenario(name)
-    path = out / "scenarios" / f"{scn.name}.yaml"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_param_file(scn.sections(), {}, path)
-    return path.resolve()
-
-
-def run_params(mode: str, args, cfg_path: Path, batch: Path, logs: Path, label: str | None = None,
-               plugin: str = "") -> Path:
-    """Write the run's merged parameter file (rcl lets a params file win over -p).
-
-    ``label`` names the run of an external node or plugin (its folder and the bag's
-    controller_mode); ``plugin`` is the controller plugin of the run. Without one, the
-    parameter file's own controller.plugin is left out of the run's file (the law of ``mode``
-    runs, or the plugin an external node is given with ``-p plugin:=``, which a parameter
-    file would override)."""
-    logs.mkdir(parents=True, exist_ok=True)
-    overrides = {
-        **sim_time_overrides(),
-        **mode_overrides(mode),        # the law's mode (and the observer it names)
-        "recorder": {"output_dir": str(batch), "run_id": label or mode, "controller_mode": label or mode,
-                     "git_commit": git_commit() or "unknown"},
-    }
-    if plugin:
-        overrides["controller"]["plugin"] = plugin
-    if args.seed is not None:
-        overrides[COMMON]["seed"] = int(args.seed)
-    if args.duration is not None:
-        overrides[COMMON]["duration"] = float(args.duration)
-    if args.realtime:
-        overrides[COMMON]["realtime"] = True
-    if args.timeout:
-        overrides["plant"]["command_timeout"] = float(args.timeout)
-    # scheduling of the nodes a command waits for (docs/GRAPH.md, "Real-time runs"): each
-    # sets it on its own threads at start-up. The reference too: it runs only 2 steps ahead,
-    # and a starved reference made FIFO runs late (measured); the recorder keeps the normal
-    # scheduler and its niceness (its history holds 4000 steps)
-    sched = {}
-    if args.rt_priority:
-        sched.update(rt_priority=int(args.rt_priority), rt_policy=args.rt_policy)
-    if args.cpus:
-        sched["cpus"] = args.cpus
-    for node in ("plant", "observer", "controller", "reference") if sched else ():
-        overrides.setdefault(node, {}).update(sched)
-    run_params = logs / "params.yaml"
-    overrides["recorder"]["config_file"] = str(run_params)
-    sections = read_param_file(cfg_path)
-    if not plugin:
-        for section in ("controller", COMMON):
-            sections.get(section, {}).pop("plugin", None)
-    write_param_file(sections, overrides, run_params)
-    return run_params
 
 
 # ---------------------------------------------------------------- external nodes (docs/CONTRACT.md)
@@ -274,20 +176,6 @@ def node_commands(items: list[str]) -> dict[str, list[str]]:
     return out
 
 
-def recover_unclosed(oc: RunOutcome) -> Path | None:
-    """If the run's bag was left unclosed (its recorder died), write a recovered copy and say so."""
-    if not is_unclosed(oc.folder):
-        return None
-    try:
-        new, scan = recover(oc.folder)
-    except BagError as exc:
-        print(f"sil: {oc.mode}: the recorder did not close the bag, and it cannot be recovered: {exc}", flush=True)
-        return None
-    print(f"sil: {oc.mode}: the recorder did not close the bag; recovered {scan.summary()} from its complete "
-          f"chunks into {new} (the original is kept as it is)", flush=True)
-    return new
-
-
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="sil", description="Run the heli_ft_control ROS 2 graph (plant, reference, "
                                  "observer, controller, recorder) and compare the controllers from the bags.")
@@ -356,52 +244,6 @@ def check_foxglove(args) -> None:
         s.close()
 
 
-def missing_steps(counts: dict[str, int], n: int, warned: tuple[str, ...] = ()) -> str:
-    """'' if a finished run's bag holds all ``n`` messages of every per-step topic, else which
-    fall short. A topic may be absent altogether if it is optional (a controller's
-    diagnostics: docs/CONTRACT.md) or ``warned`` (an external node offered it with a QoS the
-    recorder cannot match, which sil has reported)."""
-    short = []
-    for t in topics.PER_STEP:
-        got = counts.get(t, 0)
-        if got != n and not ((t in topics.OPTIONAL or t in warned) and got == 0):
-            short.append(f"{t} {got} of {n}")
-    return ", ".join(short)
-
-
-def plant_peers(args, params: Path) -> None:
-    """The plant also waits for the launcher's status watcher (ros/launcher/watcher.py StatusWatcher) and,
-    with --foxglove, for the bridge (so the view sees every step)."""
-    sections = read_param_file(params)
-    wait_for = resolve(sections, "plant")["wait_for"]
-    extra = [WATCHER] + (["foxglove_bridge"] if args.foxglove is not None else [])
-    write_param_file(sections, {"plant": {"wait_for": ",".join([wait_for] + extra)}}, params)
-
-
-def live_feed(args, params: Path) -> str | None:
-    """With --foxglove: the Unix socket path of the recorder's live feed to the bridge
-    (live/feed.py), set as the recorder's ``live_feed``; a short path in a fresh
-    temporary folder (socket paths are limited to ~100 bytes), removed after the run."""
-    if args.foxglove is None:
-        return None
-    folder = tempfile.mkdtemp(prefix="heli-live-")
-    if len(folder) > 90 and os.path.isdir("/tmp"):       # a long $TMPDIR: socket paths must be short
-        shutil.rmtree(folder, ignore_errors=True)
-        folder = tempfile.mkdtemp(prefix="heli-live-", dir="/tmp")
-    path = str(Path(folder) / "feed")
-    write_param_file(read_param_file(params), {"recorder": {"live_feed": path}}, params)
-    return path
-
-
-def foxglove_extra(args, feed: str | None = None) -> dict[str, list[str]]:
-    """The bridge process for run_graph's ``extra`` (empty without --foxglove)."""
-    if args.foxglove is None:
-        return {}
-    return {"foxglove_bridge": executable("foxglove_bridge") + ["--port", str(args.foxglove),
-                                                                "--host", args.foxglove_host]
-            + (["--feed", feed] if feed else [])}
-
-
 def main(argv: list[str] | None = None) -> int:
     from heli_ft_control.ros.shutdown import finish
     return finish(_main(argv))      # after DDS was used: exit now, skipping finalization (ros/shutdown.py)
@@ -409,146 +251,120 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    cfg_path = Path(args.config).resolve() if args.config else default_config_path()
     try:
-        if args.scenario is not None:
-            if args.config:
-                raise ConfigError("--scenario and --config exclude each other (a scenario names its base file)")
-            cfg_path = scenario_params(args.scenario, Path(args.out))
-        cfg = load_run_config(cfg_path)
-        if args.controller is not None and args.controller not in list(MODES) + ["all"] and ":" not in args.controller:
-            raise ConfigError(f"--controller {args.controller!r} is not one of {list(MODES) + ['all']} nor a plugin "
-                              "'pkg.module:Class'")
-        check_run_values(args)
-        if args.duration is not None:
-            n = args.duration / cfg.control_period
-            if abs(n - round(n)) > 1e-6:
-                raise ConfigError(f"--duration {args.duration} must be a positive multiple of the control period "
-                                  f"{cfg.control_period} s")
-        externals = external_runs(args.external)
-        runs = controller_plan(args, cfg, externals)
-        commands = node_commands(args.node_command)
-        check_foxglove(args)
-        if not 0 <= args.rt_priority <= 99:
-            raise ConfigError(f"--rt-priority must be in 0..99 (0 = the normal scheduler), got {args.rt_priority}")
-        if args.rt_priority and not os.sched_get_priority_min(os.SCHED_FIFO) <= args.rt_priority:
-            raise ConfigError(f"--rt-priority {args.rt_priority}: below the minimum real-time priority")
-        if args.cpus:
-            parse_cpus(args.cpus)
-        out_root = Path(args.out).resolve()
-        if out_root.exists() and not out_root.is_dir():
-            raise ConfigError(f"--out {args.out} is a file, not a folder")
+        cfg_path, cfg, runs, commands = check_args(args)
     except ConfigError as exc:
         print(f"sil: error: {exc}", file=sys.stderr)
         return 2
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     dds_defaults(os.environ)            # for the status watcher in this process
-    # (label, built-in controller mode, plugin, external node) of every run, built-in ones first
-    plan = [(label, m, plugin, None) for label, m, plugin in runs] + [(e.label, "ft_do", "", e) for e in externals]
     seed = args.seed if args.seed is not None else cfg.seed
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-    batch = out_root / f"sil-{stamp}-seed{seed}"
-    n = 1
-    while batch.exists():
-        n += 1
-        batch = out_root / f"sil-{stamp}-seed{seed}-{n}"
+    batch = batch_folder(Path(args.out).resolve(), seed)
     try:
-        batch.mkdir(parents=True)
+        make_batch(batch)
     except OSError as exc:
         print(f"sil: error: --out {args.out}: cannot create the batch folder {batch}: {exc.strerror or exc}",
               file=sys.stderr)
         return 2
-    latest = out_root / "latest"
-    try:
-        if latest.is_symlink() or latest.exists():
-            latest.unlink()
-        latest.symlink_to(batch.name)
-    except OSError:
-        pass
+    with stop_requests() as interrupted:
+        flown = fly(args, cfg_path, runs, commands, batch, seed, interrupted)
+    return report(flown, seed, batch, interrupted)
 
-    interrupted: list[bool] = []
-    previous = signal.getsignal(signal.SIGINT)
-    signal.signal(signal.SIGINT, lambda *_: interrupted.append(True))
-    signal.signal(signal.SIGTERM, lambda *_: interrupted.append(True))
-    outcomes: list[RunOutcome] = []
-    recovered: dict[str, Path | None] = {}
-    expected: dict[str, int] = {}           # label -> messages per per-step topic of a finished run
-    previous_lease = None
+
+def check_args(args) -> tuple[Path, object, list, dict[str, list[str]]]:
+    """The parameter file, its RunConfig, the runs (label, built-in mode, plugin, external node;
+    built-in ones first) and the --node-command commands; ConfigError naming a bad argument."""
+    cfg_path = Path(args.config).resolve() if args.config else default_config_path()
+    if args.scenario is not None:
+        if args.config:
+            raise ConfigError("--scenario and --config exclude each other (a scenario names its base file)")
+        cfg_path = scenario_params(args.scenario, Path(args.out))
+    cfg = load_run_config(cfg_path)
+    if args.controller is not None and args.controller not in list(MODES) + ["all"] and ":" not in args.controller:
+        raise ConfigError(f"--controller {args.controller!r} is not one of {list(MODES) + ['all']} nor a plugin "
+                          "'pkg.module:Class'")
+    check_run_values(args)
+    if args.duration is not None:
+        n = args.duration / cfg.control_period
+        if abs(n - round(n)) > 1e-6:
+            raise ConfigError(f"--duration {args.duration} must be a positive multiple of the control period "
+                              f"{cfg.control_period} s")
+    externals = external_runs(args.external)
+    runs = controller_plan(args, cfg, externals)
+    commands = node_commands(args.node_command)
+    check_foxglove(args)
+    if not 0 <= args.rt_priority <= 99:
+        raise ConfigError(f"--rt-priority must be in 0..99 (0 = the normal scheduler), got {args.rt_priority}")
+    if args.rt_priority and not os.sched_get_priority_min(os.SCHED_FIFO) <= args.rt_priority:
+        raise ConfigError(f"--rt-priority {args.rt_priority}: below the minimum real-time priority")
+    if args.cpus:
+        parse_cpus(args.cpus)
+    out_root = Path(args.out).resolve()
+    if out_root.exists() and not out_root.is_dir():
+        raise ConfigError(f"--out {args.out} is a file, not a folder")
+    plan = [(label, m, plugin, None) for label, m, plugin in runs] + [(e.label, "ft_do", "", e) for e in externals]
+    return cfg_path, cfg, plan, commands
+
+
+def plan_of(args, cfg_path: Path, batch: Path, run: tuple, commands: dict[str, list[str]]) -> RunPlan:
+    """The plan of one run of the batch; with --foxglove, the bridge and the recorder's live feed."""
+    label, mode, plugin, ext = run
+    plan = plan_run(mode, args, cfg_path, batch, batch / "logs" / label, label if (ext or plugin) else None, plugin)
+    plan.external, plan.commands = ext, commands
+    if args.foxglove is not None:
+        plan.live_feed = live_feed_path()
+        plan.peers = ("foxglove_bridge",)       # so the view sees every step
+        plan.extra = {"foxglove_bridge": executable("foxglove_bridge") + [
+            "--port", str(args.foxglove), "--host", args.foxglove_host, "--feed", plan.live_feed]}
+    return plan
+
+
+def fly(args, cfg_path: Path, runs: list, commands: dict[str, list[str]], batch: Path, seed: int,
+        interrupted: list) -> list[Flown]:
+    """Fly the runs one after the other, each on a fresh domain, until done or interrupted."""
+    flown = []
+    domains = Domains()
     try:
-        for label, mode, plugin, ext in plan:
-            user_domain = os.environ.get("ROS_DOMAIN_ID")
-            # a fresh domain for every run: the previous run's lease is released only after
-            # this one is taken, so consecutive runs never share a domain (and so no Fast DDS
-            # state of the last run's participants, e.g. in shared-memory ports, can reach them)
-            lease = None if user_domain else lease_domain()
-            if previous_lease is not None:
-                previous_lease.release()
-                previous_lease = None
-            domain = int(user_domain) if user_domain else lease.domain_id
-            try:
-                env = graph_environment(domain)
-                print(f"sil: {label}: seed {seed}, ROS_DOMAIN_ID {domain}, "
-                      f"discovery {env['ROS_AUTOMATIC_DISCOVERY_RANGE']}, bag {batch / label}", flush=True)
-                logs = batch / "logs" / label
-                params = run_params(mode, args, cfg_path, batch, logs, label if (ext or plugin) else None, plugin)
-                plant_peers(args, params)
-                feed = live_feed(args, params)
-                if ext is not None:
-                    print(f"sil: {label}: external {ext.role}: {ext.command} (log {logs / (ext.role + '.log')}; "
-                          f"HELI_PARAMS_FILE={params})", flush=True)
-                run_cfg = load_run_config(params)
-                expected[label] = int(round(run_cfg.duration / run_cfg.control_period)) + 1
-                progress = Progress(args.progress, label, run_cfg.duration)
-                if args.foxglove is not None:
-                    print(f"sil: {label}: live view on ws://{args.foxglove_host}:{args.foxglove} "
-                          "(Foxglove: Open connection; layout foxglove/heli_ft_control.json)", flush=True)
-                try:
-                    oc = run_graph(label, params, batch / label, logs, env, domain, interrupted, progress.update,
-                                   commands=commands, external={ext.role: ext} if ext else None,
-                                   extra=foxglove_extra(args, feed))
-                finally:
-                    progress.close()
-                    if feed is not None:
-                        shutil.rmtree(Path(feed).parent, ignore_errors=True)
-            finally:
-                previous_lease = lease
-            outcomes.append(oc)
-            rtf = f", {oc.sim / oc.wall:.2f}x real time" if oc.wall > 0 and oc.sim > 0 else ""
-            print(f"sil: {label}: {oc.message} ({oc.sim:.2f} s simulated in {oc.wall:.2f} s wall{rtf})", flush=True)
-            for e in oc.node_errors:
-                print(f"sil: {label}: {e}", flush=True)
-            if oc.status == TIMING_INVALID:
-                print(f"sil: {label}: a timing-invalid run is not a result of the controller (docs/GRAPH.md, "
-                      "\"Real-time runs\")", flush=True)
-            for w in getattr(oc, "warnings", []):
-                print(f"sil: {label}: warning: {w}", flush=True)
-            if oc.shm_removed:
-                print(f"sil: {label}: removed {len(oc.shm_removed)} Fast DDS shared-memory file(s) that the run's "
-                      f"nodes left in /dev/shm" + (" (killed: " + ", ".join(oc.killed) + ")" if oc.killed else ""), flush=True)
-            recovered[label] = recover_unclosed(oc)
+        for run in runs:
+            domain = domains.next()
+            env = graph_environment(domain)
+            print(f"sil: {run[0]}: seed {seed}, ROS_DOMAIN_ID {domain}, "
+                  f"discovery {env['ROS_AUTOMATIC_DISCOVERY_RANGE']}, bag {batch / run[0]}", flush=True)
+            plan = plan_of(args, cfg_path, batch, run, commands)
+            oc = fly_one(args, plan, env, domain, interrupted)
+            for line in oc.report():
+                print(f"sil: {plan.label}: {line}", flush=True)
+            bag, note = recover_unclosed(oc.folder)
+            if note:
+                print(f"sil: {plan.label}: {note}", flush=True)
+            flown.append(Flown(plan, oc, bag))
             if interrupted:
                 break
     finally:
-        if previous_lease is not None:
-            previous_lease.release()
-        signal.signal(signal.SIGINT, previous)
+        domains.release()
+    return flown
 
-    runs, bag_errors = [], []
-    for oc in outcomes:
-        try:
-            runs.append(read_run(recovered.get(oc.mode) or oc.folder))
-            if oc.status == "finished":
-                warned = tuple(t for t in topics.PER_STEP if any(t in w for w in oc.warnings))
-                short = missing_steps(runs[-1].counts, expected.get(oc.mode, 0), warned)
-                if short:
-                    bag_errors.append(f"{oc.mode}: the run finished but its bag is incomplete: {short} "
-                                      f"(see {oc.folder.parent / 'logs' / oc.mode / 'recorder.log'})")
-        except BagError as exc:
-            if oc.status == "failed" and oc.sim == 0:     # failed before the first step: nothing to compare
-                print(f"sil: {oc.mode}: the bag holds no steps (the run failed before the first one): {exc}",
-                      file=sys.stderr)
-            else:
-                bag_errors.append(f"{oc.mode}: {exc}")
+
+def fly_one(args, plan: RunPlan, env: dict[str, str], domain: int, interrupted: list) -> RunOutcome:
+    label, ext = plan.label, plan.external
+    if ext is not None:
+        print(f"sil: {label}: external {ext.role}: {ext.command} (log {plan.logs / (ext.role + '.log')}; "
+              f"HELI_PARAMS_FILE={plan.params})", flush=True)
+    progress = Progress(args.progress, label, plan.config().duration)
+    if args.foxglove is not None:
+        print(f"sil: {label}: live view on ws://{args.foxglove_host}:{args.foxglove} "
+              "(Foxglove: Open connection; layout foxglove/heli_ft_control.json)", flush=True)
+    try:
+        return run_graph(plan, env, domain, interrupted, progress.update)
+    finally:
+        progress.close()
+
+
+def report(flown: list, seed: int, batch: Path, interrupted: list) -> int:
+    """The bag checks, the timing reports and the comparison table; the exit status."""
+    runs, bag_errors, notes = read_bags(flown)
+    for e in notes:
+        print(f"sil: {e}", file=sys.stderr)
     for e in bag_errors:
         print(f"sil: bag check failed: {e}", file=sys.stderr)
     for run in runs:
@@ -565,7 +381,7 @@ def _main(argv: list[str] | None = None) -> int:
     if interrupted:
         print("sil: interrupted; the bags written so far are closed and readable", file=sys.stderr)
         return 130
-    failed = [oc for oc in outcomes if oc.status != "finished" or oc.node_errors]
+    failed = [oc for oc in (f.outcome for f in flown) if oc.status != "finished" or oc.node_errors]
     if failed or bag_errors:
         for oc in failed:
             print(f"sil: FAILED {oc.mode}: {oc.message}", file=sys.stderr)

@@ -2,7 +2,7 @@
 
 - ``node``: the node base (parameters from the schema, input checks, the bounded main);
 - ``nodes/``: the executables (plant, reference, observer, controller, recorder, bridge);
-- ``launcher/``: processes, shared memory, the status watcher, external nodes, ``run_graph``;
+- ``launcher/``: the run plan, processes, shared memory, the status watcher, external nodes, ``run_graph``, batches;
 - ``qos``, ``domain`` (domain leases), ``shutdown`` (the bounded exit), ``inbox``.
 
 May import: rclpy and the message packages, and every layer below (sim, bag, wire, live,

@@ -11,8 +11,8 @@ from types import SimpleNamespace
 import yaml
 from ament_index_python.packages import get_package_share_directory
 
-from heli_ft_control.cli.sil import run_params
 from heli_ft_control.config import default_config_path
+from heli_ft_control.ros.launcher.plan import run_params
 from heli_ft_control.topics import NODES
 
 from support.paths import REPO as REPO_ROOT
@@ -61,17 +61,17 @@ def test_launch_starts_the_five_nodes_of_the_graph_with_sils_parameter_file():
     loop_var = gen.target.id
     assert _kw(node, "executable").id == loop_var and _kw(node, "name").id == loop_var
     assert set(NODES) == {"plant", "reference", "observer", "controller", "recorder"}
-    # the only parameter file is the one sil's run_params writes
+    # the only parameter file is the one the launcher's run_params writes (as sil's runs do)
     (params,) = _kw(node, "parameters").elts
     (rp,) = _calls(tree, "run_params")
     assign = next(n for n in ast.walk(tree) if isinstance(n, ast.Assign) and n.value is rp)
     assert ast.unparse(params) == f"str({assign.targets[0].id})"
-    # every field of sil's arguments that run_params reads is given by the launch file
-    sil_tree = ast.parse((REPO / "heli_ft_control" / "cli" / "sil.py").read_text())
-    fn = next(n for n in ast.walk(sil_tree) if isinstance(n, ast.FunctionDef) and n.name == "run_params")
+    # every field of sil's arguments that the run's overrides read is given by the launch file
+    plan_tree = ast.parse((REPO / "heli_ft_control" / "ros" / "launcher" / "plan.py").read_text())
+    fn = next(n for n in ast.walk(plan_tree) if isinstance(n, ast.FunctionDef) and n.name == "run_overrides")
     read = {n.attr for n in ast.walk(fn) if isinstance(n, ast.Attribute) and getattr(n.value, "id", "") == "args"}
     (ns,) = _calls(tree, "SimpleNamespace")
-    assert read == {k.arg for k in ns.keywords}, f"run_params reads {sorted(read)}"
+    assert read == {k.arg for k in ns.keywords}, f"run_overrides reads {sorted(read)}"
 
 
 def test_plant_exit_shuts_the_launch_down():

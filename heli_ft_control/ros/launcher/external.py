@@ -5,19 +5,16 @@ import re
 import shlex
 import signal
 import subprocess
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from heli_ft_control.ros.launcher.processes import STOP_TIMEOUT, signal_name
+from heli_ft_control.ros.launcher.processes import STOP_TIMEOUT, signal_name, wait_for_bag
 from heli_ft_control.status import Cause
 
 if TYPE_CHECKING:
     from heli_ft_control.ros.launcher.processes import NodeProcesses
     from heli_ft_control.ros.launcher.run import RunOutcome
-
-CLOSE_TIMEOUT = 30.0    # wall seconds the recorder gets to close the bag after the run ends
 
 # A user's controller or observer process runs in place of the built-in node of that role
 # (docs/CONTRACT.md). The launcher starts it exactly as given, adds no ROS arguments, and
@@ -116,10 +113,7 @@ class ExternalGuard:
             self.status_pub.wait_for_all_acked(Duration(seconds=2.0))
         except Exception:  # noqa: BLE001 - best effort: the bag is closed on SIGINT anyway
             pass
-        deadline = time.monotonic() + CLOSE_TIMEOUT
-        while (not (bag_folder / "metadata.yaml").exists() and nodes.procs["recorder"].poll() is None
-               and time.monotonic() < deadline and not interrupted):
-            time.sleep(0.05)
+        wait_for_bag(nodes, bag_folder, interrupted)
 
 
 def explain_external(out: "RunOutcome", external: dict[str, ExternalNode], nodes: "NodeProcesses",

@@ -13,6 +13,7 @@ from heli_ft_control.ros.launcher.shm import remove_stale_shm, shm_files_of, shm
 from heli_ft_control.topics import NODES
 
 STOP_TIMEOUT = 15.0     # wall seconds a node gets to exit after SIGINT before it is killed
+CLOSE_TIMEOUT = 30.0    # wall seconds the recorder gets to close the bag after the run ends
 # the environment variable naming the launcher's pid to the nodes it starts (ros/node.py
 # watch_launcher: a node whose launcher died stops itself)
 LAUNCHER_PID = "HELI_LAUNCHER_PID"
@@ -72,6 +73,15 @@ def last_error_line(log: Path) -> str:
         if "error" in ln.lower():
             return ln[:300]
     return lines[-1][:300] if lines else ""
+
+
+def wait_for_bag(nodes: "NodeProcesses", bag_folder: Path, interrupted: list) -> None:
+    """Wait (CLOSE_TIMEOUT at most) for the recorder to close the bag in ``bag_folder``, unless
+    it has exited or the user interrupts."""
+    deadline = time.monotonic() + CLOSE_TIMEOUT
+    while (not (bag_folder / "metadata.yaml").exists() and nodes.procs["recorder"].poll() is None
+           and time.monotonic() < deadline and not interrupted):
+        time.sleep(0.05)
 
 
 class NodeProcesses:

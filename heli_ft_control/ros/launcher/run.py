@@ -10,14 +10,15 @@ from typing import Callable
 
 from heli_ft_control import topics
 from heli_ft_control.ros.launcher.external import (
-    CLOSE_TIMEOUT,
     ExternalGuard,
     ExternalNode,
     explain_external,
     external_environment,
 )
-from heli_ft_control.ros.launcher.processes import NodeProcesses, last_error_line, signal_name
-from heli_ft_control.ros.launcher.watcher import StatusWatcher
+from heli_ft_control.ros.launcher.graph import Graph
+from heli_ft_control.ros.launcher.plan import RunPlan
+from heli_ft_control.ros.launcher.processes import NodeProcesses, last_error_line, signal_name, wait_for_bag
+from heli_ft_control.ros.launcher.watcher import WATCHER, StatusWatcher
 from heli_ft_control.status import EXIT_OF_STATE, STATE_OF_EXIT, TIMING_INVALID, Cause, ExitCode, RunState
 from heli_ft_control.topics import NODES
 
@@ -48,6 +49,19 @@ class RunOutcome:
     timeout: float = 0.0            # the plant's command_timeout [s], from the run's parameters
     invalid_estimate: bool = False  # the last estimate in the bag has a NaN/Inf (a controller rejects it)
 
+    def report(self) -> list[str]:
+        """What the user is told of the run's end: how it ended, node errors, warnings, the
+        shared memory its processes left (removed)."""
+        rtf = f", {self.sim / self.wall:.2f}x real time" if self.wall > 0 and self.sim > 0 else ""
+        lines = [f"{self.message} ({self.sim:.2f} s simulated in {self.wall:.2f} s wall{rtf})", *self.node_errors]
+        if self.status == TIMING_INVALID:
+            lines.append("a timing-invalid run is not a result of the controller (docs/GRAPH.md, \"Real-time runs\")")
+        lines += [f"warning: {w}" for w in self.warnings]
+        if self.shm_removed:
+            lines.append(f"removed {len(self.shm_removed)} Fast DDS shared-memory file(s) that the run's nodes left "
+                         "in /dev/shm" + (" (killed: " + ", ".join(self.killed) + ")" if self.killed else ""))
+        return lines
+
 
 def ended_by_status(st, bag_folder: Path) -> int | None:
     """Event-driven end: once the plant's final status is out and the recorder has closed the
@@ -62,112 +76,131 @@ def ended_by_status(st, bag_folder: Path) -> int | None:
     return None
 
 
-def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[str, str], domain: int,
-              interrupted: list, on_progress: Callable[[float, float], None] | None = None,
-              commands: dict[str, list[str]] | None = None,
-              external: dict[str, ExternalNode] | None = None,
-              extra: dict[str, list[str]] | None = None) -> RunOutcome:
-    """Run the five nodes with ``params`` until the plant ends the run; the bag lands in ``bag_folder``.
+def run_graph(plan: RunPlan, env: dict[str, str], domain: int, interrupted: list,
+              on_progress: Callable[[float, float], None] | None = None) -> RunOutcome:
+    """Run the five nodes of ``plan`` until the plant ends the run; the bag lands in ``plan.bag``.
 
-    ``commands`` replaces a node's executable (name -> command). ``external`` replaces a
-    node by a user's process (role -> ExternalNode; docs/CONTRACT.md). ``interrupted`` is a
-    list that a signal handler appends to. ``extra`` are further processes on the graph's
-    domain (name -> command, e.g. the Foxglove bridge): started before the nodes, stopped
-    with them; their death does not end the run but is reported. Every process is stopped
+    The plan's parameter file is written here, once, with the launcher's status watcher
+    among the plant's peers (``WATCHER``). ``plan.commands`` replaces a node's executable
+    (name -> command); ``plan.external`` replaces a node by a user's process
+    (docs/CONTRACT.md). ``interrupted`` is a list that a signal handler appends to.
+    ``plan.extra`` are further processes on the graph's domain (name -> command, e.g. the
+    Foxglove bridge): started before the nodes, stopped with them; their death does not end
+    the run but is reported. Every process is stopped, and the plan's live feed removed,
     before this returns.
     """
-    external = external or {}
-    guard = None
-    out = RunOutcome(mode=mode, folder=bag_folder)
-    logs.mkdir(parents=True, exist_ok=True)
-    nodes = NodeProcesses(logs, env)
-    watcher = None
+    external = {plan.external.role: plan.external} if plan.external is not None else {}
+    out = RunOutcome(mode=plan.label, folder=plan.bag)
+    params = plan.write(peers=(WATCHER,))
+    graph = Graph(plan.logs, env)
     st = None
     t0 = time.monotonic()
-    extra = extra or {}
     try:
-        for name, command in extra.items():
-            nodes.start(name, params, command)
-        for name in NODES:
-            if name in external:
-                ext = external[name]
-                xenv = external_environment(env, ext, params)
-                try:
-                    nodes.start_external(name, ext.words(xenv), xenv)
-                except (OSError, ValueError) as exc:
-                    out.status, out.message = "failed", f"{ext.who()} could not be started: {exc}"
-                    return out
-            else:
-                nodes.start(name, params, (commands or {}).get(name))
-        watcher = StatusWatcher(domain)
-        if external:
-            guard = ExternalGuard(watcher.node, external)
-        qos_checked = False
-        plant = nodes.procs["plant"]
-        plant_code = None
-        while True:
-            watcher.spin(0.1)
-            nodes.note_shm()
-            st = watcher.status
-            if st is not None and st.wall_time > 0 and on_progress is not None:
-                on_progress(st.sim_time, st.wall_time)
-            if interrupted:
-                out.status, out.message, out.cause = "interrupted", "interrupted by the user (Ctrl-C)", Cause.INTERRUPTED
-                break
-            if guard is not None:
-                if not qos_checked and st is not None and st.state == 0:
-                    qos_checked = True
-                    out.warnings.extend(guard.qos_warnings())
-                why = guard.check(st)
-                if why:
-                    out.status, out.message, out.cause, out.node = "failed", why, Cause.REJECTED_INPUT, "controller"
-                    guard.end_run(nodes, st, why, bag_folder, interrupted)
-                    break
-            dead = nodes.dead(exclude=("plant",) + tuple(extra))
-            if dead and plant.poll() is None:
-                n, code = dead[0]
-                why = last_error_line(nodes.log(n))
-                out.status, out.cause, out.node, out.detail = "failed", Cause.NODE_DIED, n, why
-                out.message = f"node '{n}' died ({signal_name(code)}) during the run" + (f": {why}" if why else "")
-                break
-            plant_code = plant.poll()
-            if plant_code is None:
-                plant_code = ended_by_status(st, bag_folder)
-            if plant_code is not None:
-                break
+        if not _start(graph.nodes, plan, params, env, external, out):
+            return out
+        graph.participant = watcher = StatusWatcher(domain)
+        guard = ExternalGuard(watcher.node, external) if external else None
+        st, plant_code = _watch(graph.nodes, watcher, guard, plan, out, interrupted, on_progress)
         if plant_code is not None:
-            state = STATE_OF_EXIT.get(plant_code, RunState.FAILED)
-            if plant_code == ExitCode.TIMING_INVALID and st is not None and st.state in (RunState.FINISHED,
-                                                                                        RunState.DIVERGED):
-                state = RunState(st.state)
-            out.status = state.label
-            if st is not None and st.state == state:
-                out.cause, out.node = Cause(st.cause), st.node
-            if out.cause == Cause.TIMING:       # its own status; the reason says how the run ended
-                out.status, out.message = TIMING_INVALID, st.reason
-            elif state is RunState.FINISHED:
-                out.message = "finished"
-            elif state is RunState.DIVERGED:
-                out.message = st.reason if st is not None and st.reason else last_error_line(nodes.log("plant"))
-            else:
-                why = (st.reason if st is not None and st.state == RunState.FAILED and st.reason
-                       else last_error_line(nodes.log("plant")))
-                out.message = f"node 'plant' ended with {signal_name(plant_code)}" + (f": {why}" if why else "")
+            _explain_plant_end(out, plant_code, st, graph.nodes)
             # the recorder closes the bag by itself once the graph is quiet after the final status
-            deadline = time.monotonic() + CLOSE_TIMEOUT
-            while (not (bag_folder / "metadata.yaml").exists() and nodes.procs["recorder"].poll() is None
-                   and time.monotonic() < deadline and not interrupted):
-                time.sleep(0.05)
+            wait_for_bag(graph.nodes, plan.bag, interrupted)
         if st is not None:
             out.sim, out.wall, out.step = st.sim_time, st.wall_time, int(st.step)
     finally:
-        out.node_errors.extend(nodes.stop())
-        if watcher is not None:
-            watcher.close()
-        # again, now that the watcher is gone: segments it still mapped as a reader of a killed node
-        nodes.shm_removed += nodes.cleanup_shm(own_participants_closed=True)
-        out.shm_removed = list(nodes.shm_removed)
-        out.killed = nodes.killed()
+        out.node_errors.extend(graph.stop())
+        out.shm_removed = list(graph.nodes.shm_removed)
+        out.killed = graph.nodes.killed()
+        plan.remove_live_feed()
+    _exit_errors(out, graph.nodes, plan.extra)
+    out.wall = out.wall or (time.monotonic() - t0)
+    if external:
+        _run_facts(out, params, plan.bag)
+        explain_external(out, external, graph.nodes, started=st is not None)
+    return out
+
+
+def _start(nodes: NodeProcesses, plan: RunPlan, params: Path, env: dict[str, str],
+           external: dict[str, ExternalNode], out: RunOutcome) -> bool:
+    """Start the extra processes, then the five nodes in order; False (``out`` says why) if a
+    user's process could not be started."""
+    for name, command in plan.extra.items():
+        nodes.start(name, params, command)
+    for name in NODES:
+        if name not in external:
+            nodes.start(name, params, plan.commands.get(name))
+            continue
+        ext = external[name]
+        xenv = external_environment(env, ext, params)
+        try:
+            nodes.start_external(name, ext.words(xenv), xenv)
+        except (OSError, ValueError) as exc:
+            out.status, out.message = "failed", f"{ext.who()} could not be started: {exc}"
+            return False
+    return True
+
+
+def _watch(nodes: NodeProcesses, watcher: StatusWatcher, guard: ExternalGuard | None, plan: RunPlan,
+           out: RunOutcome, interrupted: list, on_progress) -> tuple:
+    """Follow the run until it ends: (the last status, the plant's exit code, or None if the
+    run ended otherwise: interrupted, a rejected external command, a dead node; ``out`` says how)."""
+    qos_checked = False
+    plant = nodes.procs["plant"]
+    while True:
+        watcher.spin(0.1)
+        nodes.note_shm()
+        st = watcher.status
+        if st is not None and st.wall_time > 0 and on_progress is not None:
+            on_progress(st.sim_time, st.wall_time)
+        if interrupted:
+            out.status, out.message, out.cause = "interrupted", "interrupted by the user (Ctrl-C)", Cause.INTERRUPTED
+            return st, None
+        if guard is not None:
+            if not qos_checked and st is not None and st.state == 0:
+                qos_checked = True
+                out.warnings.extend(guard.qos_warnings())
+            why = guard.check(st)
+            if why:
+                out.status, out.message, out.cause, out.node = "failed", why, Cause.REJECTED_INPUT, "controller"
+                guard.end_run(nodes, st, why, plan.bag, interrupted)
+                return st, None
+        dead = nodes.dead(exclude=("plant",) + tuple(plan.extra))
+        if dead and plant.poll() is None:
+            n, code = dead[0]
+            why = last_error_line(nodes.log(n))
+            out.status, out.cause, out.node, out.detail = "failed", Cause.NODE_DIED, n, why
+            out.message = f"node '{n}' died ({signal_name(code)}) during the run" + (f": {why}" if why else "")
+            return st, None
+        plant_code = plant.poll()
+        if plant_code is None:
+            plant_code = ended_by_status(st, plan.bag)
+        if plant_code is not None:
+            return st, plant_code
+
+
+def _explain_plant_end(out: RunOutcome, plant_code: int, st, nodes: NodeProcesses) -> None:
+    """The outcome of a run the plant ended, from its exit code and its final status."""
+    state = STATE_OF_EXIT.get(plant_code, RunState.FAILED)
+    if plant_code == ExitCode.TIMING_INVALID and st is not None and st.state in (RunState.FINISHED,
+                                                                                RunState.DIVERGED):
+        state = RunState(st.state)
+    out.status = state.label
+    if st is not None and st.state == state:
+        out.cause, out.node = Cause(st.cause), st.node
+    if out.cause == Cause.TIMING:       # its own status; the reason says how the run ended
+        out.status, out.message = TIMING_INVALID, st.reason
+    elif state is RunState.FINISHED:
+        out.message = "finished"
+    elif state is RunState.DIVERGED:
+        out.message = st.reason if st is not None and st.reason else last_error_line(nodes.log("plant"))
+    else:
+        why = (st.reason if st is not None and st.state == RunState.FAILED and st.reason
+               else last_error_line(nodes.log("plant")))
+        out.message = f"node 'plant' ended with {signal_name(plant_code)}" + (f": {why}" if why else "")
+
+
+def _exit_errors(out: RunOutcome, nodes: NodeProcesses, extra: dict[str, list[str]]) -> None:
+    """Report a recorder or an extra process that ended badly (the run's own end is reported already)."""
     rec = nodes.procs.get("recorder")
     if rec is not None and rec.returncode not in (0, None) and not out.message.startswith("node 'recorder' died"):
         out.node_errors.append(f"node 'recorder' ended with {signal_name(rec.returncode)}: "
@@ -176,11 +209,6 @@ def run_graph(mode: str, params: Path, bag_folder: Path, logs: Path, env: dict[s
         code = nodes.procs[name].returncode
         if code not in (0, None, -signal.SIGINT):
             out.node_errors.append(f"'{name}' ended with {signal_name(code)}: {last_error_line(nodes.log(name))}")
-    out.wall = out.wall or (time.monotonic() - t0)
-    if external:
-        _run_facts(out, params, bag_folder)
-        explain_external(out, external, nodes, started=st is not None)
-    return out
 
 
 def _run_facts(out: RunOutcome, params: Path, bag_folder: Path) -> None:

@@ -338,7 +338,7 @@ def test_guard_ends_run_instead_of_nan():
 def test_sil_calls_a_finished_run_with_a_short_bag_incomplete():
     """sil exits 1 when a finished run's bag misses per-step messages (the recorder's log says which)."""
     from heli_ft_control import topics
-    from heli_ft_control.cli.sil import missing_steps
+    from heli_ft_control.ros.launcher.plan import missing_steps
     full = {t: 401 for t in topics.PER_STEP}
     assert missing_steps(full, 401) == ""
     assert missing_steps({t: n for t, n in full.items() if t != topics.DIAGNOSTICS}, 401) == ""   # optional

@@ -17,7 +17,6 @@ reports how the new estimates differ from the recorded ones.
 from __future__ import annotations
 
 import argparse
-import importlib
 import math
 import re
 import sys
@@ -26,15 +25,9 @@ import time
 from pathlib import Path
 
 from heli_ft_control import topics
-from heli_ft_control.bag.write import BagWriter
-from heli_ft_control.errors import BagError
+from heli_ft_control.errors import BagError, ConfigError
 from heli_ft_control.ros.shutdown import finish, teardown
-from heli_ft_control.stamps import header_stamp_ns, period_ns, step_of_cdr
-
-
-def _msg_class(ros_type: str):
-    pkg, _, name = ros_type.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+from heli_ft_control.stamps import period_ns, step_of_cdr
 
 
 def read_raw(path: Path, wanted: set[str] | None = None):
@@ -94,52 +87,17 @@ def parse_remaps(items: list[str]) -> dict[str, str]:
 def play(args) -> int:
     import rclpy
     from rclpy.duration import Duration
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from rosgraph_msgs.msg import Clock
-
-    from heli_ft_control.ros.qos import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS
 
     path = Path(args.bag)
-    wanted = set(args.topics) if args.topics else None
-    msgs, info = read_raw(path, wanted)
-    if wanted:
-        missing = wanted - set(info)
-        if missing:
-            print(f"replay: error: {path}: no topic(s) {', '.join(sorted(missing))} in the bag "
-                  f"(it has {', '.join(sorted(read_raw(path, None)[1])) or 'no topics'})", file=sys.stderr)
-            return 2
+    msgs, info, start_ns = messages_to_play(args, path)
     publish_clock = not args.no_clock
-    msgs = [m for m in msgs if not (publish_clock and m[0] == topics.CLOCK)]
-    if not msgs:
-        print(f"replay: error: {path}: nothing to replay", file=sys.stderr)
-        return 2
-    t_first = msgs[0][1]
-    start_ns = t_first + int(args.start_offset * 1e9)
-    msgs = [m for m in msgs if m[1] >= start_ns]
-    if not msgs:
-        print(f"replay: error: --start-offset {args.start_offset:g} s is past the bag's last message "
-              f"({(max(m[1] for m in read_raw(path, wanted)[0]) - t_first) / 1e9:.3f} s after its first)",
-              file=sys.stderr)
-        return 2
     remap = parse_remaps(args.remap)
     stream = live_stream(args, info)
     rclpy.init()
     node = rclpy.create_node("replay")
-    pubs = {}
     code = 1
     try:
-        for topic, (ros_type, _) in info.items():
-            if publish_clock and topic == topics.CLOCK:
-                continue
-            qos = (LOCKSTEP_QOS if topic in topics.RECORDED and topic not in (topics.CLOCK, topics.STATUS)
-                   else LATCHED_QOS if topic == topics.STATUS
-                   else QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                                   durability=DurabilityPolicy.VOLATILE))
-            try:
-                pubs[topic] = node.create_publisher(_msg_class(ros_type), remap.get(topic, topic), qos)
-            except (ImportError, AttributeError):
-                node.get_logger().warning(f"type {ros_type} of {topic} is not installed; not replayed")
-        clock_pub = node.create_publisher(Clock, remap.get(topics.CLOCK, topics.CLOCK), CLOCK_QOS) if publish_clock else None
+        pubs, clock_pub = publishers(node, info, remap, publish_clock)
         if args.wait_for_subscribers:
             deadline = time.monotonic() + 30.0
             while any(p.get_subscription_count() == 0 for p in pubs.values()) and time.monotonic() < deadline:
@@ -149,26 +107,7 @@ def play(args) -> int:
             rclpy.spin_once(node, timeout_sec=0.02)
         sent = 0
         while True:
-            wall0 = time.monotonic()
-            last_clock = None
-            for topic, ts, raw, _ in msgs:
-                if topic not in pubs:
-                    continue
-                due = wall0 + (ts - start_ns) / 1e9 / args.rate
-                while True:
-                    now = time.monotonic()
-                    if now >= due:
-                        break
-                    time.sleep(min(due - now, 0.01))
-                if clock_pub is not None and ts != last_clock:
-                    c = Clock()
-                    c.clock.sec, c.clock.nanosec = divmod(ts, 1_000_000_000)
-                    clock_pub.publish(c)
-                    last_clock = ts
-                pubs[topic].publish(raw)
-                if stream is not None:
-                    stream.message(topic, raw, ts)
-                sent += 1
+            sent += send(msgs, pubs, clock_pub, stream, start_ns, args.rate)
             if not args.loop:
                 break
         for p in pubs.values():
@@ -184,6 +123,81 @@ def play(args) -> int:
         if stream is not None:
             stream.close()
         teardown("replay", code, node=node)
+
+
+def messages_to_play(args, path: Path):
+    """The bag's messages from --start-offset on (the recorded /clock left out when replay
+    publishes its own), its topics, and the log time replay starts at; BagError if none."""
+    wanted = set(args.topics) if args.topics else None
+    msgs, info = read_raw(path, wanted)
+    if wanted:
+        missing = wanted - set(info)
+        if missing:
+            raise BagError(f"{path}: no topic(s) {', '.join(sorted(missing))} in the bag "
+                           f"(it has {', '.join(sorted(read_raw(path, None)[1])) or 'no topics'})")
+    if not args.no_clock:               # replay publishes /clock itself, from bag time
+        msgs = [m for m in msgs if m[0] != topics.CLOCK]
+    if not msgs:
+        raise BagError(f"{path}: nothing to replay")
+    t_first = msgs[0][1]
+    start_ns = t_first + int(args.start_offset * 1e9)
+    msgs = [m for m in msgs if m[1] >= start_ns]
+    if not msgs:
+        raise BagError(f"--start-offset {args.start_offset:g} s is past the bag's last message "
+                       f"({(max(m[1] for m in read_raw(path, wanted)[0]) - t_first) / 1e9:.3f} s after its first)")
+    return msgs, info, start_ns
+
+
+def publishers(node, info: dict, remap: dict[str, str], publish_clock: bool):
+    """A publisher per recorded topic (its QoS as in the graph; under its --remap name), and
+    the /clock publisher (None with --no-clock)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    from heli_ft_control.ros.launcher.observer_eval import message_class
+    from heli_ft_control.ros.qos import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS
+    pubs = {}
+    for topic, (ros_type, _) in info.items():
+        if publish_clock and topic == topics.CLOCK:
+            continue
+        qos = (LOCKSTEP_QOS if topic in topics.RECORDED and topic not in (topics.CLOCK, topics.STATUS)
+               else LATCHED_QOS if topic == topics.STATUS
+               else QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.VOLATILE))
+        try:
+            pubs[topic] = node.create_publisher(message_class(ros_type), remap.get(topic, topic), qos)
+        except (ImportError, AttributeError):
+            node.get_logger().warning(f"type {ros_type} of {topic} is not installed; not replayed")
+    clock_pub = node.create_publisher(Clock, remap.get(topics.CLOCK, topics.CLOCK), CLOCK_QOS) if publish_clock else None
+    return pubs, clock_pub
+
+
+def send(msgs, pubs: dict, clock_pub, stream, start_ns: int, rate: float) -> int:
+    """Publish the messages once at their recorded times over ``rate``, /clock before each new
+    log time; the number sent."""
+    from rosgraph_msgs.msg import Clock
+    wall0 = time.monotonic()
+    last_clock = None
+    sent = 0
+    for topic, ts, raw, _ in msgs:
+        if topic not in pubs:
+            continue
+        due = wall0 + (ts - start_ns) / 1e9 / rate
+        while True:
+            now = time.monotonic()
+            if now >= due:
+                break
+            time.sleep(min(due - now, 0.01))
+        if clock_pub is not None and ts != last_clock:
+            c = Clock()
+            c.clock.sec, c.clock.nanosec = divmod(ts, 1_000_000_000)
+            clock_pub.publish(c)
+            last_clock = ts
+        pubs[topic].publish(raw)
+        if stream is not None:
+            stream.message(topic, raw, ts)
+        sent += 1
+    return sent
 
 
 # --- live view (replay --foxglove) ---
@@ -208,116 +222,37 @@ def live_stream(args, info: dict):
     return stream
 
 
-def observer_eval(args) -> int:
-    import rclpy
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from std_msgs.msg import String
+EVAL_TOPICS = {topics.STATE, topics.COMMAND, topics.TRUTH, topics.REFERENCE, topics.STATUS, topics.ESTIMATE}
 
-    from heli_ft_control.bag.read import read_metadata
-    from heli_ft_control.ros.domain import graph_environment, lease_domain
-    from heli_ft_control.ros.launcher.processes import NodeProcesses
-    from heli_ft_control.ros.qos import LATCHED_QOS, LOCKSTEP_QOS
+
+def observer_eval(args) -> int:
+    """``--observer-eval``: the launcher's graph of one observer node (ros/launcher/observer_eval.py)
+    fed the bag's state and commands step by step; its estimates go into a new bag."""
+    from heli_ft_control.ros.launcher.observer_eval import ObserverEval, write_eval_bag
 
     src = Path(args.bag).resolve()
-    keep = {topics.STATE, topics.COMMAND, topics.TRUTH, topics.REFERENCE, topics.STATUS, topics.ESTIMATE}
-    msgs, info = read_raw(src, keep)
-    for needed in (topics.STATE, topics.COMMAND):
-        if needed not in info:
-            print(f"replay: error: {src}: --observer-eval needs topic {needed}, which the bag does not have",
-                  file=sys.stderr)
-            return 2
-    meta = read_metadata(src).get("heli_ft_control", {})
+    msgs, info = read_raw(src, EVAL_TOPICS)
     tmp = tempfile.TemporaryDirectory(prefix="heli-observer-eval-")
-    if args.params_file:
-        params = Path(args.params_file).resolve()
-    elif meta.get("config_yaml"):
-        params = Path(tmp.name) / "params.yaml"
-        params.write_text(meta["config_yaml"])
-    else:
-        print(f"replay: error: {src} does not embed its parameters; give --params-file", file=sys.stderr)
-        return 2
-    from heli_ft_control.config import ConfigError, load_run_config
-    try:
-        cfg = load_run_config(params)
-    except ConfigError as exc:
-        print(f"replay: error: {exc}", file=sys.stderr)
-        return 2
-    dt_ns = period_ns(cfg.control_period)
+    params, meta, dt_ns, folder = eval_setup(args, src, info, Path(tmp.name))
     states = [(ts, raw) for topic, ts, raw, _ in msgs if topic == topics.STATE]
     cmds = {step_of_cdr(raw, dt_ns): raw for topic, _, raw, _ in msgs if topic == topics.COMMAND}
-    name = src.name if src.is_dir() else src.stem
-    out_dir = Path(args.out).resolve() if args.out else src.parent
-    if out_dir.exists() and not out_dir.is_dir():
-        print(f"replay: error: --out {out_dir} is a file, not a folder", file=sys.stderr)
-        return 2
-    folder = out_dir / f"{name}-observer-eval"
-    n = 1
-    while folder.exists():
-        n += 1
-        folder = out_dir / f"{name}-observer-eval-{n}"
-    lease = lease_domain()
-    env = graph_environment(lease.domain_id)
-    nodes = NodeProcesses(Path(tmp.name), env)
-    proc = nodes.start("observer", params)
-    from rclpy.context import Context
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=lease.domain_id)
-    node = rclpy.create_node("observer_eval", context=ctx)
-    from rclpy.executors import SingleThreadedExecutor
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    sub_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.LOCKSTEP_DEPTH,
-                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-    new_est: dict[int, bytes] = {}
-    ready: set[str] = set()
-    node.create_subscription(_msg_class("heli_msgs/msg/DisturbanceEstimate"), topics.ESTIMATE,
-                             lambda raw: new_est.setdefault(step_of_cdr(raw, dt_ns), bytes(raw)),
-                             sub_qos, raw=True)
-    node.create_subscription(String, topics.READY, lambda m: ready.add(m.data), LATCHED_QOS)
-    state_pub = node.create_publisher(_msg_class(info[topics.STATE][0]), topics.STATE, LOCKSTEP_QOS)
-    cmd_pub = node.create_publisher(_msg_class(info[topics.COMMAND][0]), topics.COMMAND, LOCKSTEP_QOS)
-    writer = None
+    ev = ObserverEval(params, info, dt_ns, Path(tmp.name))
     code = 1
     try:
-        deadline = time.monotonic() + 30.0
-        while "observer" not in ready or state_pub.get_subscription_count() < 1 or cmd_pub.get_subscription_count() < 1:
-            ex.spin_once(timeout_sec=0.05)
-            if proc.poll() is not None:
-                print(f"replay: error: the observer node exited ({proc.returncode}); see its log:\n"
-                      + nodes.log("observer").read_text()[-2000:], file=sys.stderr)
-                return 1
-            if time.monotonic() > deadline:
-                print("replay: error: the observer node did not report ready within 30 s", file=sys.stderr)
-                return 1
+        why = ev.wait_ready()
         t0 = time.monotonic()
-        for ts, raw in states:
-            k = step_of_cdr(raw, dt_ns)
-            if k > 0 and (k - 1) in cmds:
-                cmd_pub.publish(cmds[k - 1])
-            state_pub.publish(raw)
-            deadline = time.monotonic() + 10.0
-            while k not in new_est:
-                ex.spin_once(timeout_sec=0.05)
-                if time.monotonic() > deadline:
-                    print(f"replay: error: no estimate for step {k} from the observer within 10 s", file=sys.stderr)
-                    return 1
+        why = why or ev.feed(states, cmds)
+        if why:
+            print(f"replay: error: {why}", file=sys.stderr)
+            return code
         wall = time.monotonic() - t0
-        writer = BagWriter(folder)
-        for topic, (ros_type, msgdef) in info.items():
-            writer.add_topic(topic, ros_type, msgdef)
-        for topic, ts, raw, _ in msgs:
-            if topic != topics.ESTIMATE:
-                writer.write(topic, raw, ts)
-        for k in sorted(new_est):
-            writer.write(topics.ESTIMATE, new_est[k], header_stamp_ns(new_est[k]))
-        writer.add_metadata("heli_ft_control", {**meta, "observer_eval_of": str(src),
-                                                "config_yaml": params.read_text(), "config_file": str(params)})
-        writer.custom.update({"observer_eval_of": str(src)})
-        writer.close()
+        write_eval_bag(folder, src, msgs, info, ev.estimates, {**meta, "observer_eval_of": str(src),
+                                                               "config_yaml": params.read_text(),
+                                                               "config_file": str(params)})
         old = {step_of_cdr(raw, dt_ns): raw for topic, _, raw, _ in msgs if topic == topics.ESTIMATE}
-        same = sum(1 for k, raw in new_est.items() if old.get(k) == raw)
+        same = sum(1 for k, raw in ev.estimates.items() if old.get(k) == raw)
         print(f"replay: observer re-evaluated on {len(states)} recorded steps in {wall:.2f} s; "
-              f"{same} of {len(new_est)} estimates identical to the recorded ones", flush=True)
+              f"{same} of {len(ev.estimates)} estimates identical to the recorded ones", flush=True)
         print(f"replay: new bag {folder}; compare with: evaluate {src} {folder}", flush=True)
         code = 0
         return code
@@ -325,12 +260,39 @@ def observer_eval(args) -> int:
         code = 130
         return code
     finally:
-        # the observer process first (a forced exit of ours must not leave it running), then our own node
-        for e in nodes.stop(timeout=10.0):
+        for e in ev.stop():             # the observer process first, then our own node (Graph.stop)
             print(f"replay: {e}", file=sys.stderr)
         tmp.cleanup()
-        teardown("replay", code, node=node, executor=ex, context=ctx)
-        lease.release()
+
+
+def eval_setup(args, src: Path, info: dict, tmp: Path):
+    """The observer's parameter file (--params-file, else the bag's own, written to ``tmp``), the
+    bag's metadata, the control period [ns] and the new bag's folder; BagError or ConfigError
+    naming what is missing."""
+    from heli_ft_control.bag.read import read_metadata
+    from heli_ft_control.config import load_run_config
+    for needed in (topics.STATE, topics.COMMAND):
+        if needed not in info:
+            raise BagError(f"{src}: --observer-eval needs topic {needed}, which the bag does not have")
+    meta = read_metadata(src).get("heli_ft_control", {})
+    if args.params_file:
+        params = Path(args.params_file).resolve()
+    elif meta.get("config_yaml"):
+        params = tmp / "params.yaml"
+        params.write_text(meta["config_yaml"])
+    else:
+        raise BagError(f"{src} does not embed its parameters; give --params-file")
+    dt_ns = period_ns(load_run_config(params).control_period)
+    name = src.name if src.is_dir() else src.stem
+    out_dir = Path(args.out).resolve() if args.out else src.parent
+    if out_dir.exists() and not out_dir.is_dir():
+        raise BagError(f"--out {out_dir} is a file, not a folder")
+    folder = out_dir / f"{name}-observer-eval"
+    n = 1
+    while folder.exists():
+        n += 1
+        folder = out_dir / f"{name}-observer-eval-{n}"
+    return params, meta, dt_ns, folder
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -377,7 +339,7 @@ def main(argv: list[str] | None = None) -> int:
     dds_defaults(os.environ)
     try:
         code = observer_eval(args) if args.observer_eval else play(args)
-    except BagError as exc:
+    except (BagError, ConfigError) as exc:
         print(f"replay: error: {exc}", file=sys.stderr)
         code = 2
     return finish(code)     # after a DDS teardown: exit now, skipping finalization (ros/shutdown.py)

@@ -13,13 +13,15 @@ from heli_ft_control.ros.launcher.processes import STOP_TIMEOUT, NodeProcesses
 class LauncherNode:
     """The launcher's own DDS participant on a graph's domain: an rclpy node on a context of
     its own, spun by its own executor. rclpy installs no signal handlers for it: the launcher
-    handles SIGINT and SIGTERM itself (it stops the graph in order)."""
+    handles SIGINT and SIGTERM itself (it stops the graph in order). ``label`` names it in the
+    warning of a teardown that did not finish in time."""
 
-    def __init__(self, domain_id: int, name: str) -> None:
+    def __init__(self, domain_id: int, name: str, label: str) -> None:
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
+        self.label = label
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node(name, context=self.context)
@@ -29,10 +31,10 @@ class LauncherNode:
     def spin(self, timeout: float) -> None:
         self.executor.spin_once(timeout_sec=timeout)
 
-    def close(self, what: str) -> None:
+    def close(self) -> None:
         """Tear the participant down, bounded in time (ros/shutdown.py close_bounded)."""
         from heli_ft_control.ros.shutdown import close_bounded, middleware_down
-        close_bounded(what, lambda: middleware_down(node=self.node, executor=self.executor, context=self.context))
+        close_bounded(self.label, lambda: middleware_down(node=self.node, executor=self.executor, context=self.context))
 
 
 class Graph:

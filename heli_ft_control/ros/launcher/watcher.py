@@ -23,7 +23,7 @@ class StatusWatcher(LauncherNode):
 
         from heli_ft_control import topics
         from heli_ft_control.ros.qos import LATCHED_QOS
-        super().__init__(domain_id, "sil_status")
+        super().__init__(domain_id, "sil_status", "sil: status watcher")
         self.status = None
         self._status_topic = topics.STATUS
         self.node.create_subscription(RunStatus, topics.STATUS, self._cb, LATCHED_QOS)
@@ -44,6 +44,3 @@ class StatusWatcher(LauncherNode):
         """A /heli/status publisher of another node is known (not the ExternalGuard's, which is ours)."""
         own = self.node.get_name()
         return any(i.node_name != own for i in self.node.get_publishers_info_by_topic(self._status_topic))
-
-    def close(self, what: str = "sil: status watcher") -> None:
-        super().close(what)

@@ -112,6 +112,19 @@ def main(argv: list[str] | None = None) -> int:
         files.append(out / "observer.json")
         print("\nobserver accuracy (estimate - truth):")
         print(format_observer(acc))
+    print_run_notes(comp)
+    if not args.no_figures:
+        files += draw_figures(runs, out, args.jobs)
+    n_msgs = sum(sum(v for k, v in r.counts.items() if k != topics.CLOCK) for r in runs)
+    print(f"\ndecoded {n_msgs} messages (/clock skipped) from {len(runs)} bag(s) in {t_read:.2f} s ({n_msgs / max(t_read, 1e-9):.0f} msg/s); "
+          f"total {time.perf_counter() - t0:.2f} s")
+    print(f"wrote {len(files)} files to {out}")
+    return 0
+
+
+def print_run_notes(comp: dict) -> None:
+    """Per run: how a run that did not finish ended, rejections and guard trips, the real-time
+    timing, the limits hit."""
     for label, r in comp.items():
         if r["status"] != "finished":     # timing-invalid: the reason says how the run ended too
             print(f"{label}: {r['status']} at t = {r['end_time']:.3f} s: {r['reason']}")
@@ -128,21 +141,20 @@ def main(argv: list[str] | None = None) -> int:
         lim = r["limits"]
         print(f"limits hit by {label} [steps]: law's command clip {lim['command_clipped_steps']}, servo position "
               f"limit {lim['actuator_saturated_steps']}, servo rate limit {lim['actuator_rate_limited_steps']}")
-    if not args.no_figures:
-        from heli_ft_control.analysis.figures import FIGURES, draw_all
-        draw_jobs = max(1, min(args.jobs, len(FIGURES)))
-        if draw_jobs > 1:
-            groups = [set(FIGURES[i::draw_jobs]) for i in range(draw_jobs)]
-            with ProcessPoolExecutor(max_workers=draw_jobs) as pool:
-                for part in pool.map(draw_all, [runs] * draw_jobs, [out] * draw_jobs, groups):
-                    files += part
-        else:
-            files += draw_all(runs, out)
-    n_msgs = sum(sum(v for k, v in r.counts.items() if k != topics.CLOCK) for r in runs)
-    print(f"\ndecoded {n_msgs} messages (/clock skipped) from {len(runs)} bag(s) in {t_read:.2f} s ({n_msgs / max(t_read, 1e-9):.0f} msg/s); "
-          f"total {time.perf_counter() - t0:.2f} s")
-    print(f"wrote {len(files)} files to {out}")
-    return 0
+
+
+def draw_figures(runs: list, out: Path, jobs: int) -> list[Path]:
+    """The paper's figures of ``runs`` into ``out``, drawn by up to ``jobs`` processes; the files."""
+    from heli_ft_control.analysis.figures import FIGURES, draw_all
+    draw_jobs = max(1, min(jobs, len(FIGURES)))
+    if draw_jobs == 1:
+        return draw_all(runs, out)
+    files: list[Path] = []
+    groups = [set(FIGURES[i::draw_jobs]) for i in range(draw_jobs)]
+    with ProcessPoolExecutor(max_workers=draw_jobs) as pool:
+        for part in pool.map(draw_all, [runs] * draw_jobs, [out] * draw_jobs, groups):
+            files += part
+    return files
 
 
 if __name__ == "__main__":

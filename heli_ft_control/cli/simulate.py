@@ -284,21 +284,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     args = ap.parse_args(argv)
     try:
-        cfg = configure(args)
-        modes = plan_modes(args, cfg)
-        labels = {}
-        for mode in modes:
-            try:
-                labels[mode] = check_controller(mode)
-            except ConfigError as exc:
-                where = "--controller" if args.controller else f"{cfg.source}: parameter 'controller.plugin'"
-                raise ConfigError(f"{where}: {exc}") from None
-        seeds = args.seeds if args.seeds is not None else range(cfg.seed, cfg.seed + 1)
-        jobs, note = plan.cap_jobs(args.jobs, args.force)
-        if note:
-            print(f"simulate: {note}", file=sys.stderr)
-        size = plan.size_plan({m: len(seeds) for m in modes}, cfg.duration, min(jobs, len(seeds) * len(modes)),
-                              args.force, "simulate")
+        cfg, modes, labels, seeds, jobs, size = plan_campaign(args)
         out = JsonOut(args.json, cfg, seeds, modes) if args.json else None
     except ConfigError as exc:
         print(f"simulate: error: {exc}", file=sys.stderr)
@@ -337,34 +323,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\nsimulate: interrupted after {n_runs} run(s); nothing written", file=sys.stderr)
         return 130
     wall = time.perf_counter() - t0
-    print(f"config {cfg.source}; duration {cfg.duration:g} s; control period {cfg.control_period * 1e3:g} ms; "
-          f"plant RK4 {cfg.plant.integration_step * 1e3:g} ms; servo lag {cfg.plant.servo_lag:g} s")
-    airframe = cfg.airframe or "representative"
-    if airframe == "representative":
-        print("NOTE: the helicopter parameters are the project's representative values (unsourced), "
-              "not the paper's lost Table 1.")
-    else:
-        print(f"airframe {airframe} (its sources: docs/MODEL.md, \"Airframes\")")
+    print_config(cfg)
     summary = None
     if single is not None:
-        per = {r["controller"]: r["metrics"] for r in single}
-        notes = {r["controller"]: ending(r) for r in single if ending(r)}
-        print(f"seed {seeds[0]}")
-        builtin = [m for m in modes if m in CONTROLLERS]
-        if builtin:
-            print(format_table({m: per[m] for m in builtin}, {m: notes[m] for m in builtin if m in notes}))
-        for mode in (m for m in modes if m not in CONTROLLERS):
-            print(format_plugin_row(mode, labels[mode], per[mode], notes.get(mode)))
-        if all(m in modes for m in CONTROLLERS):
-            if any(m in notes for m in CONTROLLERS):
-                print("paper ordering FT+DO < FT < BS (mean |e|): not compared, "
-                      + ", ".join(f"{CONTROLLER_LABELS[m]} {notes[m].split(' ')[0].lower()}" for m in CONTROLLERS
-                                  if m in notes)
-                      + " (the runs cover different time spans)")
-            else:
-                holds = ordering_holds(per)
-                print("paper ordering FT+DO < FT < BS (mean |e|): "
-                      + ", ".join(f"{ax.upper()} {'holds' if holds[ax] else 'fails'}" for ax in AXES))
+        print_single(single, seeds[0], modes, labels)
     else:
         summary = acc.result()
         print(f"seeds {seeds[0]}..{seeds[-1]} ({len(seeds)} seeds), mean ± std over runs that did not diverge")
@@ -374,6 +336,61 @@ def main(argv: list[str] | None = None) -> int:
     if out is not None:
         out.close(summary)
     return 1 if n_bad else 0
+
+
+def plan_campaign(args):
+    """The config, the controllers and their labels, the seeds, the worker count and the plan's
+    size line; ConfigError naming a bad argument or plugin."""
+    cfg = configure(args)
+    modes = plan_modes(args, cfg)
+    labels = {}
+    for mode in modes:
+        try:
+            labels[mode] = check_controller(mode)
+        except ConfigError as exc:
+            where = "--controller" if args.controller else f"{cfg.source}: parameter 'controller.plugin'"
+            raise ConfigError(f"{where}: {exc}") from None
+    seeds = args.seeds if args.seeds is not None else range(cfg.seed, cfg.seed + 1)
+    jobs, note = plan.cap_jobs(args.jobs, args.force)
+    if note:
+        print(f"simulate: {note}", file=sys.stderr)
+    size = plan.size_plan({m: len(seeds) for m in modes}, cfg.duration, min(jobs, len(seeds) * len(modes)),
+                          args.force, "simulate")
+    return cfg, modes, labels, seeds, jobs, size
+
+
+def print_config(cfg: RunConfig) -> None:
+    print(f"config {cfg.source}; duration {cfg.duration:g} s; control period {cfg.control_period * 1e3:g} ms; "
+          f"plant RK4 {cfg.plant.integration_step * 1e3:g} ms; servo lag {cfg.plant.servo_lag:g} s")
+    airframe = cfg.airframe or "representative"
+    if airframe == "representative":
+        print("NOTE: the helicopter parameters are the project's representative values (unsourced), "
+              "not the paper's lost Table 1.")
+    else:
+        print(f"airframe {airframe} (its sources: docs/MODEL.md, \"Airframes\")")
+
+
+def print_single(single: list[dict], seed: int, modes: list[str], labels: dict[str, str]) -> None:
+    """The results of one seed: the paper's table for the built-in laws, a row per plugin, the ordering."""
+    per = {r["controller"]: r["metrics"] for r in single}
+    notes = {r["controller"]: ending(r) for r in single if ending(r)}
+    print(f"seed {seed}")
+    builtin = [m for m in modes if m in CONTROLLERS]
+    if builtin:
+        print(format_table({m: per[m] for m in builtin}, {m: notes[m] for m in builtin if m in notes}))
+    for mode in (m for m in modes if m not in CONTROLLERS):
+        print(format_plugin_row(mode, labels[mode], per[mode], notes.get(mode)))
+    if not all(m in modes for m in CONTROLLERS):
+        return
+    if any(m in notes for m in CONTROLLERS):
+        print("paper ordering FT+DO < FT < BS (mean |e|): not compared, "
+              + ", ".join(f"{CONTROLLER_LABELS[m]} {notes[m].split(' ')[0].lower()}" for m in CONTROLLERS
+                          if m in notes)
+              + " (the runs cover different time spans)")
+    else:
+        holds = ordering_holds(per)
+        print("paper ordering FT+DO < FT < BS (mean |e|): "
+              + ", ".join(f"{ax.upper()} {'holds' if holds[ax] else 'fails'}" for ax in AXES))
 
 
 if __name__ == "__main__":

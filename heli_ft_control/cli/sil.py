@@ -33,7 +33,7 @@ from pathlib import Path
 
 from heli_ft_control.analysis.report import comparison, console_table, run_label, write_tables
 from heli_ft_control.bag.timing import format_timing
-from heli_ft_control.config import COMMON, SCHEMA_BY_NAME, check_value, default_config_path, load_run_config, parse_cpus
+from heli_ft_control.config import COMMON, SCHEMA_BY_NAME, RunConfig, check_value, default_config_path, load_run_config, parse_cpus
 from heli_ft_control.control.controllers import MODES
 from heli_ft_control.control.laws import PAPER
 from heli_ft_control.control.plugins import check_controller
@@ -271,7 +271,7 @@ def _main(argv: list[str] | None = None) -> int:
     return report(flown, seed, batch, interrupted)
 
 
-def check_args(args) -> tuple[Path, object, list, dict[str, list[str]]]:
+def check_args(args) -> tuple[Path, RunConfig, list, dict[str, list[str]]]:
     """The parameter file, its RunConfig, the runs (label, built-in mode, plugin, external node;
     built-in ones first) and the --node-command commands; ConfigError naming a bad argument."""
     cfg_path = Path(args.config).resolve() if args.config else default_config_path()
@@ -346,6 +346,7 @@ def fly(args, cfg_path: Path, runs: list, commands: dict[str, list[str]], batch:
 
 
 def fly_one(args, plan: RunPlan, env: dict[str, str], domain: int, interrupted: list) -> RunOutcome:
+    """One run on the launcher (run_graph), with its progress bar and what the user should know first."""
     label, ext = plan.label, plan.external
     if ext is not None:
         print(f"sil: {label}: external {ext.role}: {ext.command} (log {plan.logs / (ext.role + '.log')}; "

@@ -161,9 +161,13 @@ SCHEMA: dict[str, list[Param]] = {
         _p("fault.stuck_channel", "lon", "-", "channel of the stuck servo", choices=CHANNELS),
         _p("fault.payload_time", -1.0, "s", "the vehicle's mass and inertia change at this time (< 0 = none); the "
            "controllers keep model.m", -1.0, 3600.0),
-        _p("fault.payload_mass", 0.0, "kg", "the vehicle's mass after the change (0 = unchanged)", 0.0, 1000.0),
+        _p("fault.payload_mass", 0.0, "kg", "the vehicle's mass after the change (0 = unchanged; exclusive with "
+           "fault.payload_scale)", 0.0, 1000.0),
         _p("fault.payload_inertia", [0.0, 0.0, 0.0, 0.0], "kg m^2", "[Jxx, Jyy, Jzz, Jxz] after the change "
-           "(all 0 = unchanged)", -100.0, 100.0),
+           "(all 0 = unchanged; exclusive with fault.payload_scale)", -100.0, 100.0),
+        _p("fault.payload_scale", 0.0, "-", "relative payload: the vehicle's own mass and inertia are multiplied by "
+           "this at the change, on any airframe (0 or 1 = unchanged; exclusive with fault.payload_mass and "
+           "fault.payload_inertia)", 0.0, 10.0),
         _p("guard_angle", 85.0, "deg", "|roll| or |pitch| beyond this ends the run as diverged", 1.0, 89.9),
         _p("guard_position", 1000.0, "m", "|position| beyond this ends the run as diverged", 1.0, 1e6),
         _p("command_timeout", 10.0, "s", "wall time to wait for a step's command before failing the run", 0.1, 3600.0),
@@ -591,6 +595,9 @@ def plant_config_from(v: dict[str, Any], where: str = "") -> PlantConfig:
             Jm = np.array([[J[0], 0, -J[3]], [0, J[1], 0], [-J[3], 0, J[2]]])
             if np.any(np.linalg.eigvalsh(Jm) <= 0):
                 raise ConfigError(f"{where}parameter '{name}': {J} is not positive definite")
+    if v["fault.payload_scale"] not in (0.0, 1.0) and (v["fault.payload_mass"] > 0.0 or any(v["fault.payload_inertia"])):
+        raise ConfigError(f"{where}parameters 'fault.payload_scale' and 'fault.payload_mass' / 'fault.payload_inertia' "
+                          "are exclusive: give the payload relative (a factor) or absolute (kg, kg m^2), not both")
     J = v["inertia"]
     ng, nw = v["gust.count"], v["wind_step.count"]
     dist = DisturbanceConfig(
@@ -604,7 +611,8 @@ def plant_config_from(v: dict[str, Any], where: str = "") -> PlantConfig:
     faults = FaultConfig(loe_time=v["fault.loe_time"], loe_channel=CHANNELS.index(v["fault.loe_channel"]),
                          loe_effectiveness=v["fault.loe_effectiveness"], stuck_time=v["fault.stuck_time"],
                          stuck_channel=CHANNELS.index(v["fault.stuck_channel"]), payload_time=v["fault.payload_time"],
-                         payload_mass=v["fault.payload_mass"], payload_inertia=tuple(v["fault.payload_inertia"]))
+                         payload_mass=v["fault.payload_mass"], payload_inertia=tuple(v["fault.payload_inertia"]),
+                         payload_scale=v["fault.payload_scale"])
     return PlantConfig(
         disturbances=dist, faults=faults,
         model=model_from(v), integration_step=h, servo_lag=v["servo_lag"], uncertainty=v["uncertainty"],

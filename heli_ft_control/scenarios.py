@@ -14,7 +14,7 @@ schema parameter (heli_ft_control.config.SCHEMA) and is checked like a parameter
     wind: {enabled: false}           # plant.wind.<name> (the paper's Gauss-Markov wind)
     disturbances:                    # plant.<name>: turbulence.*, gust.*, wind_step.*
       turbulence: {enabled: true, intensity: moderate}
-    faults: {payload_time: 5.0, payload_mass: 10.0}    # plant.fault.<name>
+    faults: {payload_time: 5.0, payload_scale: 1.2}    # plant.fault.<name>
     params: {plant.uncertainty: 0.2}                   # any other schema parameter by dotted name
 
 A suite lists scenarios with a rationale each (docs/SCENARIOS.md), and may name the base

@@ -88,6 +88,14 @@ class FaultConfig:
     payload_time: float = -1.0      # the vehicle's mass and inertia change at this time [s]
     payload_mass: float = 0.0       # [kg] after the change (0 = unchanged)
     payload_inertia: tuple = (0.0, 0.0, 0.0, 0.0)  # [Jxx, Jyy, Jzz, Jxz] after the change (all 0 = unchanged)
+    # or relative: the vehicle's own mass and inertia before the change times this factor
+    # (0 or 1 = unchanged); exclusive with payload_mass and payload_inertia
+    payload_scale: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.payload_scale not in (0.0, 1.0) and (self.payload_mass > 0.0 or any(self.payload_inertia)):
+            raise ValueError("payload_scale and payload_mass / payload_inertia are exclusive: give the payload "
+                             "relative (payload_scale) or absolute, not both")
 
     @property
     def enabled(self) -> bool:

@@ -90,9 +90,16 @@ class PlantConfig:
 
     def payload_after(self) -> tuple[float, NDArray[np.float64]]:
         """(m_id/m, (3, 3, 3) [J, J^-1, J^-1 J_id]) after the payload change of ``faults``
-        (the values before it where the change leaves one unchanged)."""
+        (the values before it where the change leaves one unchanged). A relative change
+        (``payload_scale``) multiplies the vehicle's own mass and inertia before it."""
         f, model = self.faults, self.model
         _, ms, J, Jinv, S = self.payload()
+        if f.payload_scale not in (0.0, 1.0):
+            m = model.m if self.mass is None else float(self.mass)
+            ms = float(model.m / (m * f.payload_scale))
+            J = J * f.payload_scale
+            Jinv = np.linalg.inv(J)
+            S = Jinv @ model.J
         if f.payload_mass > 0.0:
             ms = float(model.m / f.payload_mass)
         if any(f.payload_inertia):

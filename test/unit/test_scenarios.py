@@ -233,3 +233,40 @@ def test_payload_change_takes_effect_at_its_time():
     diff = np.array([np.abs(a[3] - b[3]).max() for a, b in zip(calm, heavy)])
     assert diff[:80].max() < 1e-12
     assert np.all(diff[80:] > 1e-9)
+
+
+def test_a_relative_payload_is_the_absolute_one_on_the_representative_airframe():
+    # payload_pickup's payload_scale 1.2 = its former absolute 9.84 kg and +20 % inertia on the
+    # 8.2 kg airframe, up to the rounding of 8.2 * 1.2 (9.839999999999998, not 9.84)
+    rel = load_scenario("payload_pickup").config().plant
+    assert rel.faults.payload_scale == 1.2 and rel.faults.payload_mass == 0.0
+    absolute = replace(rel, faults=replace(rel.faults, payload_scale=0.0, payload_mass=9.84,
+                                           payload_inertia=(0.216, 0.408, 0.336, 0.012)))
+    ms, after = rel.payload_after()
+    ms_abs, after_abs = absolute.payload_after()
+    assert ms == pytest.approx(ms_abs, rel=1e-15) and ms == rel.model.m / (rel.model.m * 1.2)
+    np.testing.assert_allclose(after, after_abs, rtol=1e-14, atol=1e-15)
+    # on the R-50 (67 kg) the same scenario is +20 % of its own mass and inertia
+    r50 = load_suite("standard", REPO / "config" / "r50_scenario.yaml")
+    plant = next(s for s in r50.scenarios if s.name == "payload_pickup").config().plant
+    ms, after = plant.payload_after()
+    assert plant.model.m == 67.0 and ms == pytest.approx(1 / 1.2, rel=1e-15)
+    np.testing.assert_allclose(after[0], 1.2 * plant.model.J, rtol=1e-15)
+    # 1 or 0: no change
+    for scale in (0.0, 1.0):
+        same = replace(rel, faults=replace(rel.faults, payload_scale=scale))
+        ms, after = same.payload_after()
+        assert ms == 1.0 and np.array_equal(after[0], rel.model.J)
+
+
+def test_a_relative_and_an_absolute_payload_together_are_refused(tmp_path):
+    p = tmp_path / "both.yaml"
+    for extra in ("payload_mass: 10.0", "payload_inertia: [0.2, 0.4, 0.3, 0.01]"):
+        p.write_text(f"name: both\nreference: {{kind: hover}}\nfaults: {{payload_time: 1.0, payload_scale: 1.2, {extra}}}\n")
+        with pytest.raises(ConfigError, match="'fault.payload_scale' and 'fault.payload_mass' / 'fault.payload_inertia'"):
+            load_scenario(p).config()
+    with pytest.raises(ValueError, match="payload_scale and payload_mass / payload_inertia are exclusive"):
+        FaultConfig(payload_time=1.0, payload_scale=1.2, payload_mass=10.0)
+    p.write_text("name: both\nreference: {kind: hover}\nfaults: {payload_time: 1.0, payload_scale: 1.0, payload_mass: 10.0}\n")
+    assert load_scenario(p).config().plant.faults.payload_mass == 10.0       # a unit scale is no payload
+

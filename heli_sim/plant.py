@@ -430,7 +430,8 @@ class Plant:
         return self.data.act_u.copy()
 
     def state_values(self) -> list[float]:
-        """position, velocity, euler, angular_velocity, flapping as one list (the HeliState order)."""
+        """position, velocity, euler, angular_velocity, flapping as one list: HeliState's values
+        1..14 (wire.kernels.check_layouts checks that order against the message definition)."""
         return self.s[0:14].tolist()
 
     def state_arrays(self) -> dict[str, NDArray[np.float64]]:

@@ -16,29 +16,9 @@ import numpy as np
 from heli_ft_control.control.observer import DisturbanceEstimateValue
 from heli_ft_control.control.reference import ReferenceSample
 from heli_ft_control.stamps import NS_PER_S
+from heli_ft_control.wire.layout import field_offsets, values_between
 
 _ENCAPSULATION_LE = b"\x00\x01\x00\x00"       # CDR, little endian, no options
-
-
-def field_offsets(ros_type: str, strings: dict[str, str]) -> tuple[dict, list, int]:
-    """({field: (byte offset in the raw message, kind, struct code, size, count)}, layout plan,
-    message size) of a flat type in little-endian CDR; string fields take the fixed values in
-    ``strings`` (``header.frame_id`` included), whose lengths fix the layout.
-
-    Alignment is relative to the payload (after the 4-byte encapsulation), as in Fast CDR.
-    The one walk of a layout: :class:`CdrEncoder`'s struct format and the compiled nodes'
-    encode plans (wire/kernels.py) both come from it."""
-    from heli_ft_control.wire.cdr import layout_plan
-    from heli_ft_control.wire.msgdefs import full_msgdef
-    plan = layout_plan(full_msgdef(ros_type))
-    if plan is None:
-        raise ValueError(f"{ros_type} is not a flat message")
-    out, pos = {}, 0
-    for name, kind, f, size, count in plan:
-        pos += (-pos) % (4 if kind in ("time", "string") else size)
-        out[name] = (4 + pos, kind, f, size, count)
-        pos += 8 if kind == "time" else (4 + len(strings[name].encode()) + 1) if kind == "string" else size * count
-    return out, plan, 4 + pos
 
 
 def _layout(ros_type: str, strings: dict[str, str]) -> tuple[str, list, list[int]]:
@@ -135,15 +115,18 @@ def check_values(values, limit: float) -> str | None:
 
 
 # ---------------------------------------------------------------- per-step raw CDR of each type
-# HeliState tail: step, position[3], velocity[3], euler[3], angular_velocity[3], flapping[2],
-# rejected_commands, late_commands. Checked inputs: position .. angular_velocity.
-STATE_CHECKED = slice(1, 13)
-# TrajectoryReference tail: position, velocity, acceleration, jerk, snap ([3] each), yaw, yaw_rate,
-# yaw_acceleration: all checked.
-# DisturbanceEstimate tail: force, force_rate, force_accel, moment, moment_rate, moment_accel ([3]
-# each), wind[2], rejected_inputs. Checked inputs: the 18 estimates.
-ESTIMATE_CHECKED = slice(0, 18)
+# The values a node checks of an input (CdrReader.read's values), from the message layout on
+# first use: HeliState position .. angular_velocity; DisturbanceEstimate the 18 estimates
+# (a TrajectoryReference's are all checked).
+_CHECKED = {"STATE_CHECKED": ("heli_msgs/msg/HeliState", "position", "angular_velocity"),
+            "ESTIMATE_CHECKED": ("heli_msgs/msg/DisturbanceEstimate", "force", "moment_accel")}
 _NO_WIND = (0.0, 0.0)
+
+
+def __getattr__(name: str):
+    if name in _CHECKED:
+        return values_between(*_CHECKED[name])
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def state_arrays_from_values(vals: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -29,6 +29,7 @@ import numpy as np
 
 from heli_ft_control.control.controllers import control_step
 from heli_ft_control.control.observer import observer_measure, observer_predict
+from heli_ft_control.wire.layout import BY_STAMP, BY_STEP_FIELD, field_offsets, input_spec, value_count, value_slices
 from heli_sim.jit import entry_point, kernel
 from heli_sim.plant import guard, measure, rk4_step
 
@@ -37,8 +38,6 @@ NS_PER_S = 1_000_000_000
 VALID, NOT_FINITE, OUT_OF_RANGE, BIG_ENDIAN, MALFORMED = 0, 1, 2, 3, 4
 # encode plan kinds
 F64, U8, U32, U64, BOOL = 0, 1, 2, 3, 4
-# which step a message carries
-BY_STAMP, BY_STEP_FIELD = 0, 1
 
 
 # ---------------------------------------------------------------------- the kernels' arguments
@@ -50,7 +49,7 @@ Message = namedtuple("Message", "buf plan")
 # reference (3), estimate (6, 3), command u (4), the scratch, the command and diagnostics messages
 ControllerIo = namedtuple("ControllerIo", "sv ref yaw est u scratch cmd diag_msg")
 # the observer node's arrays: the command u (4), the scratch, the estimate message and the
-# order of z's values in it (observer.Z_TO_MESSAGE)
+# order of z's values in it (z_to_message())
 ObserverIo = namedtuple("ObserverIo", "u scratch msg z_to_message")
 
 
@@ -311,8 +310,7 @@ _KIND = {"d": F64, "B": U8, "?": BOOL, "I": U32, "Q": U64}
 def encode_plan(ros_type: str, frame_id: str = "", strings: dict[str, str] | None = None) -> tuple[np.ndarray, int]:
     """(plan, size) for :func:`encode`: every field after the header but the strings, in
     message order, array elements one by one; values[i] feeds the i-th. Offsets from
-    codec.field_offsets, the layout CdrEncoder packs."""
-    from heli_ft_control.wire.codec import field_offsets
+    layout.field_offsets, the layout CdrEncoder packs."""
     offsets, _, size = field_offsets(ros_type, {**(strings or {}), "header.frame_id": frame_id})
     rows = []
     for name, (off, kind, f, width, count) in offsets.items():
@@ -350,13 +348,63 @@ class Outgoing:
 
 EMPTY = b""         # "no message": the held command, or no estimate
 
-# (by, leading 8-byte fields, checked float64 fields, tail bytes) of each input: peek()'s arguments
-STATE_IN = (BY_STEP_FIELD, 1, 12, 8 + 14 * 8 + 8)      # step, position .. flapping, two uint32
-REFERENCE_IN = (BY_STAMP, 0, 18, 18 * 8)
-ESTIMATE_IN = (BY_STAMP, 0, 18, 20 * 8 + 4)           # 18 estimates, wind, uint32
-COMMAND_IN = (BY_STAMP, 0, 4, 4 * 8)
-_TYPES = {STATE_IN: ("heli_msgs/msg/HeliState", "ned"), REFERENCE_IN: ("heli_msgs/msg/TrajectoryReference", "ned"),
-          ESTIMATE_IN: ("heli_msgs/msg/DisturbanceEstimate", "ned"), COMMAND_IN: ("heli_msgs/msg/ActuatorCommand", "body")}
+STATE, REFERENCE = "heli_msgs/msg/HeliState", "heli_msgs/msg/TrajectoryReference"
+ESTIMATE, COMMAND = "heli_msgs/msg/DisturbanceEstimate", "heli_msgs/msg/ActuatorCommand"
+DIAGNOSTICS = "heli_msgs/msg/ControllerDiagnostics"
+# Each input's layout.InputSpec (peek()'s arguments), computed from its definition on first
+# use: the checked values are these fields (and everything between them).
+INPUTS = {"STATE_IN": (STATE, "ned", BY_STEP_FIELD, "position", "angular_velocity"),
+           "REFERENCE_IN": (REFERENCE, "ned", BY_STAMP, "position", "yaw_acceleration"),
+           "ESTIMATE_IN": (ESTIMATE, "ned", BY_STAMP, "force", "moment_accel"),
+           "COMMAND_IN": (COMMAND, "body", BY_STAMP, "collective", "pedal")}
+
+# The places the compiled calls above read and write at (numba fixes them at compile time):
+# each value's index in the message's values after the stamp (layout.value_slices), and the
+# float64 values the calls decode from the start of each input's tail (HeliState: after the
+# step). check_layouts() compares them with the layouts computed from the definitions.
+_FIXED = {STATE: {"step": (0, 1), "position": (1, 4), "velocity": (4, 7), "euler": (7, 10),
+                  "angular_velocity": (10, 13), "flapping": (13, 15), "rejected_commands": (15, 16),
+                  "late_commands": (16, 17)},
+          REFERENCE: {"position": (0, 3), "snap": (12, 15), "yaw": (15, 16), "yaw_acceleration": (17, 18)},
+          ESTIMATE: {"force": (0, 3), "moment_accel": (15, 18), "wind": (18, 20), "rejected_inputs": (20, 21)},
+          COMMAND: {"collective": (0, 1), "pedal": (3, 4)}}
+_READ = {"STATE_IN": (1, 12), "REFERENCE_IN": (0, 18), "ESTIMATE_IN": (0, 18), "COMMAND_IN": (0, 4)}
+
+
+def __getattr__(name: str):
+    if name in INPUTS:
+        return input_spec(*INPUTS[name])
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def check_layouts() -> None:
+    """ValueError unless the messages' layouts, computed from their definitions, are those the
+    compiled calls were written for (_FIXED, _READ); done once by every node's wire."""
+    for ros_type, fields in _FIXED.items():
+        got = value_slices(ros_type)
+        for name, (a, b) in fields.items():
+            if name not in got or (got[name].start, got[name].stop) != (a, b):
+                raise ValueError(f"{ros_type}: field {name} is not values {a}..{b - 1} of the message, as the "
+                                 "compiled calls of wire/kernels.py read and write it")
+    for name, (n_after, n) in _READ.items():
+        spec = input_spec(*INPUTS[name])
+        if (spec.n_after, spec.n_checked) != (n_after, n):
+            raise ValueError(f"{spec.ros_type}: the compiled calls read {n} float64 after {n_after} 8-byte fields, "
+                             f"the layout has {spec.n_checked} after {spec.n_after}")
+
+
+def z_to_message() -> np.ndarray:
+    """z.ravel()[z_to_message()]: the observer state's 18 estimates (z[1:4] of the force
+    columns 0..2 and of the moment columns 3..5: value, rate, accel) in DisturbanceEstimate
+    order, from the message's field names."""
+    rows, columns = {"": 1, "_rate": 2, "_accel": 3}, {"force": 0, "moment": 3}
+    out = []
+    for name, sl in value_slices(ESTIMATE).items():
+        quantity, _, derivative = name.partition("_")
+        if quantity in columns:
+            derivative = f"_{derivative}" if derivative else ""
+            out.extend(rows[derivative] * 6 + columns[quantity] + c for c in range(sl.stop - sl.start))
+    return np.array(out, dtype=np.int64)
 
 
 def _encoder(ros_type: str, frame_id: str, strings: dict[str, str] | None = None):
@@ -364,11 +412,14 @@ def _encoder(ros_type: str, frame_id: str, strings: dict[str, str] | None = None
     return CdrEncoder(ros_type, frame_id, strings)
 
 
-def zero_message(spec: tuple) -> bytes:
-    """A valid little-endian message of input ``spec``, every value zero (for warm-ups)."""
-    ros_type, frame = _TYPES[spec]
-    n = {STATE_IN: 17, REFERENCE_IN: 18, ESTIMATE_IN: 21, COMMAND_IN: 4}[spec]
-    return _encoder(ros_type, frame).encode(0, *([0] * n))
+def zero_message(spec) -> bytes:
+    """A valid little-endian message of input ``spec`` (an InputSpec), every value zero (for warm-ups)."""
+    return _encoder(spec.ros_type, spec.frame).encode(0, *([0] * value_count(spec.ros_type)))
+
+
+def zero_template(ros_type: str, frame: str) -> bytes:
+    """The bytes of ``ros_type`` with every value zero: an outgoing message's template."""
+    return _encoder(ros_type, frame).encode(0, *([0] * value_count(ros_type)))
 
 
 class Inputs:
@@ -379,9 +430,9 @@ class Inputs:
         self._peek = entry_point(peek, EMPTY, 0, 0, 0, 0, 1.0, 1, b.su8, b.sf64)
         self._readers: dict[tuple, tuple] = {}
 
-    def peek(self, raw: bytes, spec: tuple) -> tuple[int, int]:
-        by, n_after, n_checked, tail = spec
-        return self._peek(raw, by, n_after, n_checked, tail, self.limit, self.dt_ns, self.b.su8, self.b.sf64)
+    def peek(self, raw: bytes, spec) -> tuple[int, int]:
+        return self._peek(raw, spec.by, spec.n_after, spec.n_checked, spec.tail_bytes, self.limit, self.dt_ns,
+                          self.b.su8, self.b.sf64)
 
     def take(self, raw: bytes, spec: tuple) -> tuple[int, int, bytes]:
         """(code, step, the message's little-endian bytes): VALID, NOT_FINITE, OUT_OF_RANGE or
@@ -415,8 +466,7 @@ class Inputs:
         the compiled path reads little-endian only. None if it cannot be read."""
         if spec not in self._readers:
             from heli_ft_control.wire.codec import CdrReader
-            ros_type, frame = _TYPES[spec]
-            self._readers[spec] = (CdrReader(ros_type), _encoder(ros_type, frame))
+            self._readers[spec] = (CdrReader(spec.ros_type), _encoder(spec.ros_type, spec.frame))
         reader, encoder = self._readers[spec]
         try:
             stamp, vals = reader.read(raw)
@@ -432,12 +482,10 @@ class PlantWire:
         self.b = Buffers()
         self.dt, self.dt_ns = float(dt), int(dt_ns)
         self.inputs = Inputs(self.b, dt_ns, command_range)
-        self.state_out = Outgoing("heli_msgs/msg/HeliState", "ned", _encoder("heli_msgs/msg/HeliState", "ned").encode(
-            0, 0, *([0.0] * 14), 0, 0))
-        self.truth_state_out = Outgoing("heli_msgs/msg/HeliState", "ned", _encoder("heli_msgs/msg/HeliState", "ned").encode(
-            0, 0, *([0.0] * 14), 0, 0))
-        self.truth_out = Outgoing("heli_msgs/msg/DisturbanceEstimate", "ned", _encoder(
-            "heli_msgs/msg/DisturbanceEstimate", "ned").encode(0, *([0.0] * 20), 0))
+        check_layouts()
+        self.state_out = Outgoing(STATE, "ned", zero_template(STATE, "ned"))
+        self.truth_state_out = Outgoing(STATE, "ned", zero_template(STATE, "ned"))
+        self.truth_out = Outgoing(ESTIMATE, "ned", zero_template(ESTIMATE, "ned"))
         self.bind(plant)
 
     def bind(self, plant) -> None:
@@ -480,10 +528,11 @@ class PlantWire:
         keep = self.plant
         warm = Plant(keep.config, keep.seed, 4 * self.dt)
         self.bind(warm)
-        self.inputs.take(zero_message(COMMAND_IN), COMMAND_IN)
+        cmd = input_spec(*INPUTS["COMMAND_IN"])
+        self.inputs.take(zero_message(cmd), cmd)
         self.encode_state(0, 0, 0)
         self.true_state(0, 0, 0)
-        self.advance(zero_message(COMMAND_IN), 1, 0, 0)
+        self.advance(zero_message(cmd), 1, 0, 0)
         warm.update_truth(self.dt)
         self.truth(1, 0)
         self.bind(keep)
@@ -498,11 +547,11 @@ class ControllerWire:
         self.b = Buffers()
         self.dt, self.dt_ns, self.mode = float(dt), int(dt_ns), int(mode_code)
         self.inputs = Inputs(self.b, dt_ns, limit)
-        self.cmd_out = Outgoing("heli_msgs/msg/ActuatorCommand", "body", _encoder(
-            "heli_msgs/msg/ActuatorCommand", "body").encode(0, 0.0, 0.0, 0.0, 0.0))
+        check_layouts()
+        self.cmd_out = Outgoing(COMMAND, "body", zero_template(COMMAND, "body"))
         strings = {"guard_reason": ""}
-        diag = _encoder("heli_msgs/msg/ControllerDiagnostics", "ned", strings)
-        self.diag_out = Outgoing("heli_msgs/msg/ControllerDiagnostics", "ned", diag.encode(
+        diag = _encoder(DIAGNOSTICS, "ned", strings)
+        self.diag_out = Outgoing(DIAGNOSTICS, "ned", diag.encode(
             0, self.mode, *([0.0] * (N_DIAG - 1)), False, False, 1, b"\0", 0), strings)
         self.io = ControllerIo(np.zeros((4, 3)), np.zeros((5, 3)), np.zeros(3), np.zeros((6, 3)), np.zeros(4),
                                self.b.scratch, self.cmd_out.msg, self.diag_out.msg)
@@ -526,10 +575,10 @@ class ControllerWire:
         """Every call once, on ``fresh_law`` (a throwaway law of the same configuration)."""
         keep = self.law
         self.bind(fresh_law)
-        for spec in (STATE_IN, REFERENCE_IN, ESTIMATE_IN):
+        state, ref, est = (input_spec(*INPUTS[n]) for n in ("STATE_IN", "REFERENCE_IN", "ESTIMATE_IN"))
+        for spec in (state, ref, est):
             self.inputs.take(zero_message(spec), spec)
-        self.step(0, zero_message(STATE_IN), zero_message(REFERENCE_IN),
-                  zero_message(ESTIMATE_IN) if fresh_law.uses_estimate else EMPTY, 0)
+        self.step(0, zero_message(state), zero_message(ref), zero_message(est) if fresh_law.uses_estimate else EMPTY, 0)
         self.bind(keep)
 
 
@@ -538,13 +587,12 @@ class ObserverWire:
     DisturbanceObserver's compiled handle (DisturbanceObserver.compiled) in place."""
 
     def __init__(self, obs, dt: float, dt_ns: int, limit: float) -> None:
-        from heli_ft_control.control.observer import Z_TO_MESSAGE
         self.b = Buffers()
         self.dt, self.dt_ns = float(dt), int(dt_ns)
         self.inputs = Inputs(self.b, dt_ns, limit)
-        self.out = Outgoing("heli_msgs/msg/DisturbanceEstimate", "ned", _encoder(
-            "heli_msgs/msg/DisturbanceEstimate", "ned").encode(0, *([0.0] * 20), 0))
-        self.io = ObserverIo(np.zeros(4), self.b.scratch, self.out.msg, Z_TO_MESSAGE)
+        check_layouts()
+        self.out = Outgoing(ESTIMATE, "ned", zero_template(ESTIMATE, "ned"))
+        self.io = ObserverIo(np.zeros(4), self.b.scratch, self.out.msg, z_to_message())
         self.bind(obs)
 
     def bind(self, obs) -> None:
@@ -578,12 +626,13 @@ class ObserverWire:
     def warm(self, fresh) -> None:
         keep = self.obs
         self.bind(fresh)
-        self.inputs.take(zero_message(STATE_IN), STATE_IN)
-        self.inputs.take(zero_message(COMMAND_IN), COMMAND_IN)
-        self.measure(zero_message(STATE_IN))
+        state, cmd = input_spec(*INPUTS["STATE_IN"]), input_spec(*INPUTS["COMMAND_IN"])
+        self.inputs.take(zero_message(state), state)
+        self.inputs.take(zero_message(cmd), cmd)
+        self.measure(zero_message(state))
         self.estimate(0, 0)
-        self.predict(zero_message(COMMAND_IN), 1, 0)
-        self.update(zero_message(STATE_IN), zero_message(COMMAND_IN), 2, 0)
+        self.predict(zero_message(cmd), 1, 0)
+        self.update(zero_message(state), zero_message(cmd), 2, 0)
         self.bind(keep)
 
 

@@ -12,7 +12,8 @@ import time
 
 import numpy as np
 
-from heli_sim.plant import N_STATE, Plant, PlantConfig, rk4_step
+from heli_sim.dynamics import N_STATE, rk4_step
+from heli_sim.plant import Plant, PlantConfig
 
 
 def numpy_derivative(s, u, qw, delta, Bw, dc, m, tau_f, tau_c, rho):

@@ -39,10 +39,12 @@ from bench_graph import cpu_seconds
 from heli_ft_control import topics
 from heli_ft_control.bag.read import read_run
 from heli_ft_control.cli.sil import run_params
-from heli_ft_control.config import COMMON, default_config_path, load_run_config, read_param_file, write_param_file
+from heli_ft_control.config import load_run_config
+from heli_ft_control.param_files import default_config_path, read_param_file, write_param_file
 from heli_ft_control.ros.domain import graph_environment, lease_domain
 from heli_ft_control.ros.launcher.processes import NodeProcesses
 from heli_ft_control.ros.launcher.watcher import StatusWatcher
+from heli_ft_control.schema import COMMON
 from heli_ft_control.topics import NODES as START_ORDER
 
 NODES = ("plant", "reference", "observer", "controller", "recorder")

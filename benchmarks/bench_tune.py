@@ -32,7 +32,8 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     ap.add_argument("--duration", type=float, default=30.0, help="simulated seconds per run (default 30)")
     args = ap.parse_args()
-    from heli_ft_control.analysis.tune import Runner, load_tune_spec, run_tune, trial_config
+    from heli_ft_control.analysis.tune import Runner, run_tune, trial_config
+    from heli_ft_control.analysis.tune_spec import load_tune_spec
     from heli_ft_control.sim.warm import warm
     warm()
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores; python {platform.python_version()}")

@@ -36,19 +36,11 @@ from typing import Any
 
 import yaml
 
-from heli_ft_control.config import (
-    AIRFRAME,
-    COMMON,
-    NODES,
-    SCHEMA_BY_NAME,
-    RunConfig,
-    check_value,
-    default_config_path,
-    expand_airframe,
-    read_param_file,
-    run_config_from_sections,
-)
+from heli_ft_control.config import RunConfig, run_config_from_sections
 from heli_ft_control.errors import ConfigError
+from heli_ft_control.param_files import default_config_path, expand_airframe, read_param_file
+from heli_ft_control.schema import AIRFRAME, COMMON, SCHEMA_BY_NAME, check_value
+from heli_ft_control.topics import NODES
 
 SCENARIO_KEYS = ("name", "description", "base", "airframe", "duration", "sensors", "reference", "wind",
                  "disturbances", "faults", "params")

@@ -8,7 +8,7 @@ with latency L whole control steps (x_j = x_0 for j < 0: the vehicle at rest bef
 and n_j ~ N(0, 1) per channel, drawn up front from the run's seed (a third generator of
 ``SeedSequence(seed)``, independent of the Delta and wind ones), so a run is the same bit for
 bit in every runner. ``sensor_update`` is the compiled kernel the plant calls once per step
-when the sensors are on (heli_sim/plant.py ``Plant.measure``, the compiled loop and the plant
+when the sensors are on (heli_sim/plant.py ``Plant.measured``, the compiled loop and the plant
 node). The truth is unchanged; the flapping states are not measured (published as they are).
 
 Presets (docs/MODEL.md, "Sensors"): ``ideal`` (the default: the exact state, no model at all),

@@ -28,7 +28,8 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from heli_ft_control.cli.sil import run_params, scenario_params
-from heli_ft_control.config import default_config_path, load_run_config
+from heli_ft_control.config import load_run_config
+from heli_ft_control.param_files import default_config_path
 from heli_ft_control.ros.domain import lease_domain
 from heli_ft_control.topics import NODES
 from launch import LaunchDescription

@@ -3,14 +3,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from heli_ft_control.config import SCHEMA
+from heli_ft_control.schema import SCHEMA
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def main() -> None:
     lines = ["# Parameters", "",
-             "Generated from `heli_ft_control/config.py` (`SCHEMA`) by `tools/gen_params_doc.py`; do not edit by hand.",
+             "Generated from `heli_ft_control/schema.py` (`SCHEMA`) by `tools/gen_params_doc.py`; do not edit by hand.",
              "", "Every runner reads one ROS 2 parameter file (`config/scenario.yaml` by default): `simulate` and "
              "`sil` in process, every node through `--ros-args --params-file`. Parameters under `/**` are "
              "declared by every node; the others by the node named. Nested names (`wind.mean`) are nested maps "

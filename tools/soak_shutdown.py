@@ -165,7 +165,7 @@ class Soak:
         logs.mkdir()
         params = logs / "params.yaml"
         extra = {"recorder": {"output_dir": str(logs), "run_id": "r"}} if name == "recorder" else {}
-        from heli_ft_control.config import read_param_file, write_param_file
+        from heli_ft_control.param_files import read_param_file, write_param_file
         write_param_file(read_param_file(self.config(30.0)), {"/**": {"use_sim_time": name != "plant"}, **extra},
                          params)
         with lease_domain() as lease:
@@ -199,7 +199,7 @@ class Soak:
         self.count_forced("node", nodes.log(name), code=p.returncode)
 
     def cycle_graph(self, i: int) -> None:
-        from heli_ft_control.config import read_param_file, write_param_file
+        from heli_ft_control.param_files import read_param_file, write_param_file
         from heli_ft_control.ros.domain import lease_domain
         from heli_ft_control.ros.launcher.processes import NodeProcesses
         from heli_ft_control.topics import NODES as ORDER

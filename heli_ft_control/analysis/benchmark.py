@@ -30,10 +30,12 @@ from typing import Any
 
 import yaml
 
-from heli_ft_control.config import COMMON, default_config_path, read_param_file, run_config_from_sections
+from heli_ft_control.config import run_config_from_sections
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.metrics import CHANNELS, CHATTER_CUTOFF, CONTROLLERS, SETTLE_BAND
+from heli_ft_control.param_files import default_config_path, read_param_file
 from heli_ft_control.scenarios import Suite, load_suite
+from heli_ft_control.schema import COMMON
 from heli_ft_control.study.params import apply_overrides, check_override
 from heli_ft_control.study.parse import parse_seed_set
 from heli_ft_control.study.spec import Point, Study

@@ -77,7 +77,7 @@ def format_timing(rep: dict) -> str:
 
 def max_late_fraction_of(meta: dict[str, str]) -> float:
     """The plant's realtime_max_late_fraction in the bag's embedded parameter file (else the default)."""
-    from heli_ft_control.config import SCHEMA_BY_NAME
+    from heli_ft_control.schema import SCHEMA_BY_NAME
     default = float(SCHEMA_BY_NAME["plant"]["realtime_max_late_fraction"].default)
     try:
         import yaml

@@ -40,7 +40,8 @@ def main(argv: list[str] | None = None) -> int:
     state: dict = {}
 
     def body() -> int:
-        from heli_ft_control.analysis.tune import heldout_spec, load_tune_spec, run_tune
+        from heli_ft_control.analysis.tune import heldout_spec, run_tune
+        from heli_ft_control.analysis.tune_spec import load_tune_spec
         jobs = jobs_and_scheduler("tune", args.jobs, args.force, args.scheduler)
         spec = load_tune_spec(args.spec)
         out = state["out"] = Path(args.out) if args.out else Path("studies") / "out" / spec.name

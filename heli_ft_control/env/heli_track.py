@@ -33,8 +33,9 @@ from heli_ft_control.control.reference import Reference
 from heli_ft_control.env.kernel import N_OBS, env_step, observe
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.scenarios import load_scenario
+from heli_sim.dynamics import OK, guard_reason
 from heli_sim.jit import entry_point
-from heli_sim.plant import OK, Plant, guard_reason
+from heli_sim.plant import Plant
 
 
 class HeliTrackEnv(gymnasium.Env):

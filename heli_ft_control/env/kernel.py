@@ -4,8 +4,8 @@ control period."""
 from __future__ import annotations
 
 from heli_ft_control.control.reference import reference_eval
+from heli_sim.dynamics import OK, guard, measure, rk4_step
 from heli_sim.jit import kernel
-from heli_sim.plant import OK, guard, measure, rk4_step
 
 N_OBS = 30          # measured P, V, Theta, omega (12); P_d and 4 derivatives (15); psi_d and 2 derivatives (3)
 

@@ -116,7 +116,7 @@ def dds_defaults(env) -> None:
     ``env`` is a dict or ``os.environ`` (then call it before the process's first participant)."""
     if PROFILE_VARIABLE in env or env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp") != "rmw_fastrtps_cpp":
         return
-    from heli_ft_control.config import default_config_path
+    from heli_ft_control.param_files import default_config_path
     profile = default_config_path("fastdds_profile.xml")
     if profile.is_file():
         env[PROFILE_VARIABLE] = str(profile)

@@ -18,11 +18,12 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from heli_ft_control import topics
-from heli_ft_control.config import ROS_BUILTIN, check_value, common_check, node_params, parse_cpus
+from heli_ft_control.config import common_check, parse_cpus
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.ros.orphans import remove_launcher_shm, watch_launcher
 from heli_ft_control.ros.qos import LATCHED_QOS
 from heli_ft_control.ros.shutdown import finish, teardown
+from heli_ft_control.schema import ROS_BUILTIN, check_value, node_params
 from heli_ft_control.stamps import NS_PER_S, period_ns, split_ns, step_ns, step_of_ns
 
 # Inputs with any value beyond this magnitude are rejected as out of range (no physical

@@ -22,8 +22,9 @@ from heli_ft_control.control.reference import Reference
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.records import RunResult, VehicleState
 from heli_ft_control.sim import kernel
+from heli_sim.dynamics import guard_reason
 from heli_sim.errors import Diverged
-from heli_sim.plant import Plant, guard_reason
+from heli_sim.plant import Plant
 
 PATHS = ("auto", "compiled", "python")
 

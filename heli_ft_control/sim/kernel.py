@@ -12,8 +12,8 @@ import numpy as np
 from heli_ft_control.control.controllers import D_SAT, control_step
 from heli_ft_control.control.observer import observer_step
 from heli_ft_control.control.reference import reference_eval
+from heli_sim.dynamics import N_TRUTH, OK, disturbance_truth, guard, measure, rk4_step
 from heli_sim.jit import kernel
-from heli_sim.plant import N_TRUTH, OK, disturbance_truth, guard, measure, rk4_step
 
 # who ended a run early
 FINISHED, CONTROLLER_GUARD, PLANT_GUARD = 0, 1, 2

@@ -13,8 +13,10 @@ import copy
 import difflib
 from typing import Any
 
-from heli_ft_control.config import COMMON, NODES, SCHEMA, SCHEMA_BY_NAME, Param, check_value, resolve
+from heli_ft_control.config import resolve
 from heli_ft_control.errors import ConfigError
+from heli_ft_control.schema import COMMON, SCHEMA, SCHEMA_BY_NAME, Param, check_value
+from heli_ft_control.topics import NODES
 
 NOT_SWEEPABLE = {"seed": "use the 'seeds' key", "duration": "use the 'duration' key",
                  "controller.mode": "use the 'controllers' key",

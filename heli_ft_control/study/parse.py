@@ -9,8 +9,8 @@ from typing import Any
 
 import yaml
 
-from heli_ft_control.config import FLOAT_EXP, read_param_file
 from heli_ft_control.errors import ConfigError
+from heli_ft_control.param_files import FLOAT_EXP, read_param_file
 
 SEED_SET_NAME = re.compile(r"^[A-Za-z0-9_-]+$")
 SEED_MAX = 2**31 - 1
@@ -38,7 +38,7 @@ def read_spec(path: Path, kind: str, keys: tuple[str, ...], required: tuple[str,
     ``keys`` (an unknown one named, with the closest known), every ``required`` one present."""
     import difflib
 
-    from heli_ft_control.config import read_text
+    from heli_ft_control.param_files import read_text
     try:
         raw = yaml.load(read_text(path, kind), Loader=SpecLoader)
     except yaml.YAMLError as exc:

@@ -15,11 +15,13 @@ from typing import Any
 import yaml
 
 from heli_ft_control import __version__
-from heli_ft_control.config import COMMON, SCHEMA_BY_NAME, Param, RunConfig, check_value, read_text, run_config_from_sections
+from heli_ft_control.config import RunConfig, run_config_from_sections
 from heli_ft_control.control.laws import MODES
 from heli_ft_control.control.plugins import BUILTIN_CONTROLLERS, check_controller
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.metrics import AXES, CHATTER_CUTOFF, CONTROLLERS, METRICS, SETTLE_BAND, metric_columns, row_columns
+from heli_ft_control.param_files import read_text
+from heli_ft_control.schema import COMMON, SCHEMA_BY_NAME, Param, check_value
 from heli_ft_control.study.params import apply_overrides, check_override, effective_value, split_dotted
 from heli_ft_control.study.parse import SEED_MAX, parse_seed_set, read_spec, spec_base
 from heli_ft_control.study.parse import spec_mapping as _mapping

@@ -12,8 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from heli_ft_control import __version__
-from heli_ft_control.config import read_text
 from heli_ft_control.errors import ConfigError
+from heli_ft_control.param_files import read_text
 from heli_ft_control.study.spec import Study
 
 RUNS_DIR = "runs"

@@ -7,8 +7,8 @@ import json
 from pathlib import Path
 
 from heli_ft_control import __version__
-from heli_ft_control.config import Param
 from heli_ft_control.metrics import LIMIT_COUNTS, row_columns
+from heli_ft_control.schema import Param
 from heli_ft_control.study.spec import Study
 
 

@@ -7,7 +7,9 @@
 - ``codec``: :class:`CdrEncoder` / :class:`CdrReader` (the exact bytes rclpy produces) and
   the input checks every node applies;
 - ``kernels``: the compiled per-message checks and per-step calls of the built-in nodes,
-  whose byte offsets are computed from the layouts.
+  and the layouts they assume (checked against the computed ones);
+- ``wires``: the nodes' side of those calls: buffers, outgoing messages and their encode
+  plans, the input specs and checks, ``PlantWire``, ``ControllerWire``, ``ObserverWire``.
 
 May import: numpy, numba, rosbags and the layers below (control, heli_sim, base modules).
 Never rclpy or the generated message classes: bags and the in-process tools use it too.

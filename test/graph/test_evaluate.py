@@ -184,7 +184,7 @@ def test_observer_re_evaluation_with_identical_parameters_reproduces_the_estimat
     for f in ("force", "force_rate", "force_accel", "moment", "moment_rate", "moment_accel"):
         assert np.array_equal(new.series[topics.ESTIMATE][f], old.series[topics.ESTIMATE][f])
     # a different observer on the same data gives different estimates, and evaluate compares both
-    from heli_ft_control.config import read_param_file, write_param_file
+    from heli_ft_control.param_files import read_param_file, write_param_file
     same = tmp_path / "same.yaml"
     same.write_text(new.meta["config_yaml"])
     params = tmp_path / "other.yaml"

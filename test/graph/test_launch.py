@@ -12,7 +12,7 @@ import yaml
 from ament_index_python.packages import get_package_share_directory
 
 from heli_ft_control.cli.sil import run_params
-from heli_ft_control.config import default_config_path
+from heli_ft_control.param_files import default_config_path
 from heli_ft_control.topics import NODES
 
 from support.paths import REPO as REPO_ROOT

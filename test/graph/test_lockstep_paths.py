@@ -13,9 +13,10 @@ import sys
 import numpy as np
 import pytest
 
-from heli_ft_control.config import model_from, node_params, observer_config_from, plant_config_from
+from heli_ft_control.config import model_from, observer_config_from, plant_config_from
 from heli_ft_control.control.observer import DisturbanceObserver
 from heli_ft_control.live.feed import FEED_TOPICS, FeedReceiver, FeedSender
+from heli_ft_control.schema import node_params
 from heli_sim.plant import Plant
 
 DT = 0.005

@@ -28,6 +28,8 @@ LAYERS = [
     ("heli_ft_control.status", 0, "base0"),
     ("heli_ft_control.control", 1, "control"),
     ("heli_ft_control.config", 2, "base2"),
+    ("heli_ft_control.schema", 2, "base2"),
+    ("heli_ft_control.param_files", 2, "base2"),
     ("heli_ft_control.records", 2, "base2"),
     ("heli_ft_control.metrics", 2, "base2"),
     ("heli_ft_control.scenarios", 2, "base2"),

@@ -38,11 +38,12 @@ from hypothesis import strategies as st
 
 from heli_ft_control.cli.bag_recover import main as bag_recover_main
 from heli_ft_control.cli.evaluate import main as evaluate_main
-from heli_ft_control.config import SCHEMA, load_run_config
+from heli_ft_control.config import load_run_config
 from heli_ft_control.errors import ConfigError
+from heli_ft_control.schema import SCHEMA
 from heli_ft_control.sim.closed_loop import run
 from heli_ft_control.stamps import period_ns
-from heli_ft_control.wire import kernels as ck
+from heli_ft_control.wire import wires as ck
 from heli_ft_control.wire.cdr import Decoder, plan_for
 from heli_ft_control.wire.codec import CdrEncoder, CdrReader
 from heli_ft_control.wire.msgdefs import full_msgdef

@@ -31,7 +31,7 @@ from heli_ft_control.ros.lockstep import ControllerInputs
 from heli_ft_control.ros.node import INPUT_RANGE, HeliNode, run_node
 from heli_ft_control.ros.qos import LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
 from heli_ft_control.stamps import step_of_ns
-from heli_ft_control.wire import kernels as ck
+from heli_ft_control.wire import wires as ck
 from heli_ft_control.wire.codec import (
     ESTIMATE_CHECKED,
     STATE_CHECKED,

@@ -28,7 +28,7 @@ from heli_ft_control.ros.lockstep import ObserverInputs
 from heli_ft_control.ros.node import INPUT_RANGE, HeliNode, run_node
 from heli_ft_control.ros.qos import LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
 from heli_ft_control.stamps import step_of_ns
-from heli_ft_control.wire import kernels as ck
+from heli_ft_control.wire import wires as ck
 from heli_ft_control.wire.codec import (
     STATE_CHECKED,
     CdrEncoder,

@@ -26,10 +26,11 @@ from heli_ft_control.config import plant_config_from
 from heli_ft_control.ros.node import STOP, HeliNode, run_node, running, spin_once
 from heli_ft_control.ros.qos import CLOCK_QOS, LATCHED_QOS, LOCKSTEP_QOS, LOCKSTEP_SUB_QOS
 from heli_ft_control.status import Cause, ExitCode
-from heli_ft_control.wire import kernels as ck
+from heli_ft_control.wire import wires as ck
 from heli_ft_control.wire.codec import CdrEncoder, CdrReader
+from heli_sim.dynamics import OK, guard_reason
 from heli_sim.errors import Diverged
-from heli_sim.plant import OK, Plant, guard_reason
+from heli_sim.plant import Plant
 
 
 class PlantNode(HeliNode):

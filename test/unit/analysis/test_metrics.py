@@ -97,7 +97,8 @@ def test_evaluate_reports_the_study_metrics_of_a_bag(tmp_path, repo):
     from heli_ft_control.analysis.report import comparison
     from heli_ft_control.bag.read import read_run
     from heli_ft_control.bag.write import BagWriter
-    from heli_ft_control.config import load_run_config, read_param_file, write_param_file
+    from heli_ft_control.config import load_run_config
+    from heli_ft_control.param_files import read_param_file, write_param_file
     from heli_ft_control.sim.closed_loop import run
     from heli_ft_control.wire.msgdefs import full_msgdef
 

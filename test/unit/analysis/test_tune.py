@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from heli_ft_control.analysis.tune import heldout_spec, load_tune_spec, objective_of, overrides_of, run_tune
+from heli_ft_control.analysis.tune import heldout_spec, objective_of, overrides_of, run_tune
+from heli_ft_control.analysis.tune_spec import load_tune_spec
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.study.spec import load_spec
 

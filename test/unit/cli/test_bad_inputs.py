@@ -21,7 +21,8 @@ from heli_ft_control.cli.replay import main as replay_main
 from heli_ft_control.cli.sil import _main as sil_main
 from heli_ft_control.cli.simulate import main as simulate_main
 from heli_ft_control.cli.study import main as study_main
-from heli_ft_control.config import load_run_config, read_param_file, write_param_file
+from heli_ft_control.config import load_run_config
+from heli_ft_control.param_files import read_param_file, write_param_file
 
 from inprocess import run_main
 from support.paths import REPO as REPO_ROOT

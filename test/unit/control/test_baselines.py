@@ -39,7 +39,7 @@ reference:
 
 
 def _config(tmp: Path, name: str, reference: str, duration: float) -> Path:
-    from heli_ft_control.config import default_config_path
+    from heli_ft_control.param_files import default_config_path
     base = default_config_path().read_text()
     base = base.replace("    duration: 30.0", f"    duration: {duration}")
     # the base's reference section is replaced by the test's

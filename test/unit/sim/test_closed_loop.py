@@ -6,9 +6,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from heli_ft_control.config import RunConfig, load_run_config, read_param_file, run_config_from_sections
+from heli_ft_control.config import RunConfig, load_run_config, run_config_from_sections
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.metrics import AXES, axis_metrics, ordering_holds
+from heli_ft_control.param_files import read_param_file
 from heli_ft_control.sim.closed_loop import run
 from heli_sim.wind import WindConfig
 
@@ -79,7 +80,7 @@ def test_config_defaults_are_the_scenario_and_errors_name_the_parameter(tmp_path
 
 def test_parameter_reference_doc_matches_the_schema(repo):
     """docs/PARAMETERS.md lists every parameter with its current default (`make docs` regenerates it)."""
-    from heli_ft_control.config import SCHEMA
+    from heli_ft_control.schema import SCHEMA
     text = (repo / "docs" / "PARAMETERS.md").read_text()
     for section, params in SCHEMA.items():
         assert f"## `{section}`" in text

@@ -18,9 +18,10 @@ import pytest
 import yaml
 
 from heli_ft_control.cli.study import main as study_main
-from heli_ft_control.config import load_run_config, read_param_file, write_param_file
+from heli_ft_control.config import load_run_config
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.metrics import AXES, METRICS, flat_metrics, metric_columns, run_metrics
+from heli_ft_control.param_files import read_param_file, write_param_file
 from heli_ft_control.sim.closed_loop import run
 from heli_ft_control.study.runner import finish, run_study
 from heli_ft_control.study.spec import load_spec
@@ -273,7 +274,7 @@ def test_committed_example_specs_are_valid(repo):
     for spec in specs:
         study = load_spec(spec)
         assert study.points and study.cells
-    from heli_ft_control.analysis.tune import load_tune_spec  # the tune specs (docs/STUDY.md, "Tuning")
+    from heli_ft_control.analysis.tune_spec import load_tune_spec  # the tune specs (docs/STUDY.md, "Tuning")
     tunes = sorted((repo / "studies").glob("tune_*.yaml"))
     assert {p.stem for p in tunes} >= {"tune_ladder", "tune_ft_do", "tune_ft", "tune_bs", "tune_bs_do", "tune_pid",
                                        "tune_lqr"}

@@ -12,17 +12,19 @@ import struct
 import numpy as np
 import pytest
 
-from heli_ft_control.config import controller_config_from, model_from, node_params, observer_config_from, plant_config_from
+from heli_ft_control.config import controller_config_from, model_from, observer_config_from, plant_config_from
 from heli_ft_control.control.controllers import MODE_CODES, guard_message
 from heli_ft_control.control.observer import DisturbanceEstimateValue, DisturbanceObserver
 from heli_ft_control.control.plugins import load_controller
 from heli_ft_control.control.reference import ReferenceSample
 from heli_ft_control.records import VehicleState
+from heli_ft_control.schema import node_params
 from heli_ft_control.stamps import period_ns
-from heli_ft_control.wire import kernels as ck
+from heli_ft_control.wire import wires as ck
 from heli_ft_control.wire.codec import CdrEncoder, check_values, command_cdr, estimate_values_cdr
+from heli_sim.dynamics import OK
 from heli_sim.errors import Diverged
-from heli_sim.plant import OK, Plant
+from heli_sim.plant import Plant
 
 from support.wire_reference import diagnostics_array_cdr, estimate_cdr, state_values_cdr
 
@@ -79,7 +81,7 @@ def test_plant_wire_steps_and_encodes_exactly_as_the_plant_and_the_encoders():
 def test_plant_wire_reports_the_guard_as_plant_step_does():
     """Both flown step by step on a command that tips the helicopter over: the same guard at
     the same step, the same time and state."""
-    from heli_sim.plant import guard_reason
+    from heli_sim.dynamics import guard_reason
     cfg = plant_config_from(_defaults("plant"), "")
     general, compiled = Plant(cfg, 0, 20.0), Plant(cfg, 0, 20.0)
     wire = ck.PlantWire(compiled, DT, DT_NS, 10.0)

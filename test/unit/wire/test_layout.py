@@ -11,7 +11,7 @@ import pytest
 
 from heli_ft_control.control.observer import Z_TO_MESSAGE
 from heli_ft_control.wire import codec
-from heli_ft_control.wire import kernels as ck
+from heli_ft_control.wire import wires as ck
 from heli_ft_control.wire.codec import CdrEncoder, CdrReader
 from heli_ft_control.wire.layout import field_offsets, value_count, value_slices
 from heli_ft_control.wire.msgdefs import typestore

@@ -12,9 +12,8 @@ import argparse
 import shlex
 import sys
 import time
-from pathlib import Path
 
-from heli_ft_control.study.batch import guarded, jobs_and_scheduler
+from heli_ft_control.study.batch import Batch, run_batch
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -41,35 +40,31 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _benchmark(args: argparse.Namespace, batch: Batch, jobs: int) -> int:
+    from heli_ft_control.analysis.benchmark import build, scorecard, write_scorecard
+    from heli_ft_control.study.runner import run_study
+    from heli_ft_control.study.table import write_tables
+    study, suite, named = build(args.controllers, args.suite, args.seeds, base=args.base, jobs=jobs, force=args.force)
+    print(study.plan_line, file=sys.stderr, flush=True)
+    out = batch.output(args.out, f"benchmark-{suite.name}-{args.seeds}")
+    t0 = time.perf_counter()
+    rows = run_study(study, out, jobs=jobs, scheduler=args.scheduler, resume=args.resume, progress=args.progress)
+    wall = time.perf_counter() - t0
+    write_tables(study, rows, out)
+    command = "benchmark " + " ".join(shlex.quote(a) for a in args.argv)
+    files = write_scorecard(scorecard(study, suite, rows, named), out, command, wall, figures=not args.no_figures)
+    n_div = sum(r["diverged"] for r in rows)
+    print(f"{len(rows)} runs ({len(suite.scenarios)} scenarios x {len(study.controllers)} controllers x "
+          f"{sum(map(len, study.seed_sets.values()))} seeds; {n_div} diverged) in {wall:.1f} s wall; "
+          f"scorecard: {files[1]}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    state: dict = {}
+    args.argv = argv if argv is not None else sys.argv[1:]      # the command line, recorded in the scorecard
+    return run_batch("benchmark", args, _benchmark)
 
-    def body() -> int:
-        from heli_ft_control.analysis.benchmark import build, scorecard, write_scorecard
-        from heli_ft_control.study.runner import run_study
-        from heli_ft_control.study.table import write_tables
-        jobs = jobs_and_scheduler("benchmark", args.jobs, args.force, args.scheduler)
-        study, suite, named = build(args.controllers, args.suite, args.seeds, base=args.base, jobs=jobs, force=args.force)
-        print(study.plan_line, file=sys.stderr, flush=True)
-        out = state["out"] = Path(args.out) if args.out else Path("studies") / "out" / f"benchmark-{suite.name}-{args.seeds}"
-        t0 = time.perf_counter()
-        rows = run_study(study, out, jobs=jobs, scheduler=args.scheduler, resume=args.resume, progress=args.progress)
-        wall = time.perf_counter() - t0
-        write_tables(study, rows, out)
-        command = "benchmark " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
-        files = write_scorecard(scorecard(study, suite, rows, named), out, command, wall, figures=not args.no_figures)
-        n_div = sum(r["diverged"] for r in rows)
-        print(f"{len(rows)} runs ({len(suite.scenarios)} scenarios x {len(study.controllers)} controllers x "
-              f"{sum(map(len, study.seed_sets.values()))} seeds; {n_div} diverged) in {wall:.1f} s wall; "
-              f"scorecard: {files[1]}")
-        return 0
-
-    def interrupted() -> str:
-        where = f" in {state['out']}/runs" if "out" in state else ""
-        return f"interrupted; finished runs are on disk{where}; continue with --resume"
-
-    return guarded("benchmark", body, interrupted)
 
 if __name__ == "__main__":
     sys.exit(main())

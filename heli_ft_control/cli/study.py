@@ -12,9 +12,8 @@ import argparse
 import os
 import sys
 import time
-from pathlib import Path
 
-from heli_ft_control.study.batch import guarded, jobs_and_scheduler
+from heli_ft_control.study.batch import Batch, run_batch
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,36 +35,26 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _study(args: argparse.Namespace, batch: Batch, jobs: int) -> int:
+    from heli_ft_control.study.runner import finish, run_study
+    from heli_ft_control.study.spec import load_spec
+    study = load_spec(args.spec, force=args.force, jobs=jobs)
+    out = batch.output(args.out, study.name)
+    print(study.plan_line, file=sys.stderr, flush=True)
+    t0 = time.perf_counter()
+    rows = run_study(study, out, jobs=jobs, scheduler=args.scheduler, resume=args.resume, progress=args.progress)
+    wall = time.perf_counter() - t0
+    batch.writing = True
+    files = finish(study, rows, out, figures=not args.no_figures)
+    n_div = sum(r["diverged"] for r in rows)
+    print(f"{len(rows)} runs ({n_div} diverged); {wall:.1f} s wall for the runs; wrote {len(files)} files to {out}")
+    print(f"summary: {out / 'summary.md'}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    state: dict = {}
+    return run_batch("study", build_parser().parse_args(argv), _study)
 
-    def body() -> int:
-        from heli_ft_control.study.runner import finish, run_study
-        from heli_ft_control.study.spec import load_spec
-        jobs = jobs_and_scheduler("study", args.jobs, args.force, args.scheduler)
-        study = load_spec(args.spec, force=args.force, jobs=jobs)
-        out = state["out"] = Path(args.out) if args.out else Path("studies") / "out" / study.name
-        print(study.plan_line, file=sys.stderr, flush=True)
-        t0 = time.perf_counter()
-        rows = run_study(study, out, jobs=jobs, scheduler=args.scheduler, resume=args.resume, progress=args.progress)
-        wall = time.perf_counter() - t0
-        state["written"] = True
-        files = finish(study, rows, out, figures=not args.no_figures)
-        n_div = sum(r["diverged"] for r in rows)
-        print(f"{len(rows)} runs ({n_div} diverged); {wall:.1f} s wall for the runs; wrote {len(files)} files to {out}")
-        print(f"summary: {out / 'summary.md'}")
-        return 0
-
-    def interrupted() -> str:
-        out = state.get("out")
-        if state.get("written"):
-            return (f"interrupted while writing the tables and figures; every run is on disk in {out}/runs; "
-                    "write them with --resume (no run is repeated)")
-        where = f" in {out}/runs" if out is not None else ""
-        return f"interrupted; finished runs are on disk{where}; continue with --resume"
-
-    return guarded("study", body, interrupted)
 
 if __name__ == "__main__":
     sys.exit(main())

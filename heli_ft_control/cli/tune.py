@@ -13,9 +13,8 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
-from heli_ft_control.study.batch import guarded, jobs_and_scheduler
+from heli_ft_control.study.batch import Batch, run_batch
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,41 +34,35 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _tune(args: argparse.Namespace, batch: Batch, jobs: int) -> int:
+    from heli_ft_control.analysis.tune import heldout_spec, run_tune
+    from heli_ft_control.analysis.tune_spec import load_tune_spec
+    spec = load_tune_spec(args.spec)
+    out = batch.output(args.out, spec.name)
+    t0 = time.perf_counter()
+    meta = run_tune(spec, out, jobs=jobs, resume=args.resume, scheduler=args.scheduler)
+    wall = time.perf_counter() - t0
+    print(f"{'law':<10} {'budget':>6} {'trials':>6} {'runs':>6} {'best objective':>15}  tuned file")
+    for law, rec in meta["laws"].items():
+        print(f"{law:<10} {rec['budget']:>6} {rec['complete_trials']:>6} {rec['evaluations']:>6} "
+              f"{rec['best_value']:>15.5g}  {rec.get('tuned_file', '')}")
+    print(f"tuning: {wall:.1f} s wall in this call; {out / 'tune.json'}")
+    held = None if args.no_heldout else heldout_spec(spec, out)
+    if held is not None:
+        from heli_ft_control.study.runner import finish, run_study
+        from heli_ft_control.study.spec import load_spec
+        study = load_spec(held)
+        rows = run_study(study, out / "heldout", jobs=jobs, scheduler=args.scheduler, resume=True,
+                         progress="never")
+        files = finish(study, rows, out / "heldout", figures=not args.no_figures)
+        print(f"held-out study: {len(rows)} runs ({sum(r['diverged'] for r in rows)} diverged); {len(files)} files; "
+              f"summary {out / 'heldout' / 'summary.md'}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    state: dict = {}
+    return run_batch("tune", build_parser().parse_args(argv), _tune, stored="complete trials are stored", sub="")
 
-    def body() -> int:
-        from heli_ft_control.analysis.tune import heldout_spec, run_tune
-        from heli_ft_control.analysis.tune_spec import load_tune_spec
-        jobs = jobs_and_scheduler("tune", args.jobs, args.force, args.scheduler)
-        spec = load_tune_spec(args.spec)
-        out = state["out"] = Path(args.out) if args.out else Path("studies") / "out" / spec.name
-        t0 = time.perf_counter()
-        meta = run_tune(spec, out, jobs=jobs, resume=args.resume, scheduler=args.scheduler)
-        wall = time.perf_counter() - t0
-        print(f"{'law':<10} {'budget':>6} {'trials':>6} {'runs':>6} {'best objective':>15}  tuned file")
-        for law, rec in meta["laws"].items():
-            print(f"{law:<10} {rec['budget']:>6} {rec['complete_trials']:>6} {rec['evaluations']:>6} "
-                  f"{rec['best_value']:>15.5g}  {rec.get('tuned_file', '')}")
-        print(f"tuning: {wall:.1f} s wall in this call; {out / 'tune.json'}")
-        held = None if args.no_heldout else heldout_spec(spec, out)
-        if held is not None:
-            from heli_ft_control.study.runner import finish, run_study
-            from heli_ft_control.study.spec import load_spec
-            study = load_spec(held)
-            rows = run_study(study, out / "heldout", jobs=jobs, scheduler=args.scheduler, resume=True,
-                             progress="never")
-            files = finish(study, rows, out / "heldout", figures=not args.no_figures)
-            print(f"held-out study: {len(rows)} runs ({sum(r['diverged'] for r in rows)} diverged); {len(files)} files; "
-                  f"summary {out / 'heldout' / 'summary.md'}")
-        return 0
-
-    def interrupted() -> str:
-        where = f" in {state['out']}" if "out" in state else ""
-        return f"interrupted; complete trials are stored{where}; continue with --resume"
-
-    return guarded("tune", body, interrupted)
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -124,8 +124,9 @@ _NO_WIND = (0.0, 0.0)
 
 
 def __getattr__(name: str):
-    if name in _CHECKED:
-        return values_between(*_CHECKED[name])
+    if name in _CHECKED:                # computed on first use, then a module attribute
+        sl = globals()[name] = values_between(*_CHECKED[name])
+        return sl
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

@@ -97,9 +97,13 @@ class Outgoing:
 
 EMPTY = b""         # "no message": the held command, or no estimate
 
+
 def __getattr__(name: str):
+    """STATE_IN, REFERENCE_IN, ESTIMATE_IN, COMMAND_IN: each input's InputSpec, computed from
+    its definition on first use and kept as a module attribute (the nodes read it per message)."""
     if name in INPUTS:
-        return input_spec(*INPUTS[name])
+        spec = globals()[name] = input_spec(*INPUTS[name])
+        return spec
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
@@ -124,7 +128,7 @@ def _encoder(ros_type: str, frame_id: str, strings: dict[str, str] | None = None
 
 def zero_message(spec) -> bytes:
     """A valid little-endian message of input ``spec`` (an InputSpec), every value zero (for warm-ups)."""
-    return _encoder(spec.ros_type, spec.frame).encode(0, *([0] * value_count(spec.ros_type)))
+    return zero_template(spec.ros_type, spec.frame)
 
 
 def zero_template(ros_type: str, frame: str) -> bytes:
@@ -141,8 +145,8 @@ class Inputs:
         self._readers: dict[tuple, tuple] = {}
 
     def peek(self, raw: bytes, spec) -> tuple[int, int]:
-        return self._peek(raw, spec.by, spec.n_after, spec.n_checked, spec.tail_bytes, self.limit, self.dt_ns,
-                          self.b.su8, self.b.sf64)
+        by, n_after, n_checked, tail, _, _ = spec
+        return self._peek(raw, by, n_after, n_checked, tail, self.limit, self.dt_ns, self.b.su8, self.b.sf64)
 
     def take(self, raw: bytes, spec: tuple) -> tuple[int, int, bytes]:
         """(code, step, the message's little-endian bytes): VALID, NOT_FINITE, OUT_OF_RANGE or

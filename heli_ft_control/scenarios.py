@@ -14,7 +14,7 @@ schema parameter (heli_ft_control.config.SCHEMA) and is checked like a parameter
     wind: {enabled: false}           # plant.wind.<name> (the paper's Gauss-Markov wind)
     disturbances:                    # plant.<name>: turbulence.*, gust.*, wind_step.*
       turbulence: {enabled: true, intensity: moderate}
-    faults: {payload_time: 5.0, payload_mass: 10.0}    # plant.fault.<name>
+    faults: {payload_time: 5.0, payload_scale: 1.2}    # plant.fault.<name>
     params: {plant.uncertainty: 0.2}                   # any other schema parameter by dotted name
 
 A suite lists scenarios with a rationale each (docs/SCENARIOS.md), and may name the base
@@ -36,19 +36,11 @@ from typing import Any
 
 import yaml
 
-from heli_ft_control.config import (
-    AIRFRAME,
-    COMMON,
-    NODES,
-    SCHEMA_BY_NAME,
-    RunConfig,
-    check_value,
-    default_config_path,
-    expand_airframe,
-    read_param_file,
-    run_config_from_sections,
-)
+from heli_ft_control.config import RunConfig, run_config_from_sections
 from heli_ft_control.errors import ConfigError
+from heli_ft_control.param_files import default_config_path, expand_airframe, read_param_file
+from heli_ft_control.schema import AIRFRAME, COMMON, SCHEMA_BY_NAME, check_value
+from heli_ft_control.topics import NODES
 
 SCENARIO_KEYS = ("name", "description", "base", "airframe", "duration", "sensors", "reference", "wind",
                  "disturbances", "faults", "params")

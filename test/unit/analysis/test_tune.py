@@ -11,7 +11,8 @@ import pytest
 import yaml
 from signals import default_sigint
 
-from heli_ft_control.analysis.tune import heldout_spec, load_tune_spec, objective_of, overrides_of, run_tune
+from heli_ft_control.analysis.tune import heldout_spec, objective_of, overrides_of, run_tune
+from heli_ft_control.analysis.tune_spec import load_tune_spec
 from heli_ft_control.errors import ConfigError
 from heli_ft_control.study.spec import load_spec
 

@@ -188,7 +188,12 @@ class PlantNode(HeliNode):
 
     # ------------------------------------------------------------------ run
     def wait_ready(self, executor) -> bool:
+        """Start-up in two phases, each given ``command_timeout``: every peer's ready report,
+        then (from the moment the last report is in) every reader matched, so that the
+        matching has a whole timeout of its own: on a loaded machine the endpoint discovery
+        of a node can trail its ready report by seconds."""
         deadline = time.monotonic() + self.timeout
+        reported = False
         delay = self.values["start_delay"]
         # the reference reads /clock, the others the state (the recorder both)
         state_readers = len([p for p in self.peers if p in ("observer", "controller", "recorder")])
@@ -199,6 +204,9 @@ class PlantNode(HeliNode):
                     and self.clock_pub.get_subscription_count() >= clock_readers
                     and self._clock_reader_seen()
                     and ("recorder" not in self.peers or self.truth_pub.get_subscription_count() >= 1))
+            if not reported and all(p in self.ready for p in self.peers):
+                reported = True
+                deadline = time.monotonic() + self.timeout
             if have and delay <= 0:
                 return True
             if have:
@@ -212,7 +220,8 @@ class PlantNode(HeliNode):
                     self.fail(f"start-up: no ready report within {self.timeout:g} s from node(s) {', '.join(missing)}",
                               Cause.NOT_READY, ",".join(missing))
                 else:
-                    self.fail(f"start-up: every node reported ready, but within {self.timeout:g} s not every reader "
+                    self.fail(f"start-up: every node reported ready, but within {self.timeout:g} s of the last report "
+                              f"not every reader "
                               f"matched: /heli/state {self.state_pub.get_subscription_count()} of {state_readers}, "
                               f"/clock {self.clock_pub.get_subscription_count()} of {clock_readers}"
                               + ("" if self._clock_reader_seen() else " (no /clock subscription of node 'reference': "

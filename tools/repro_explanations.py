@@ -99,7 +99,10 @@ def external_part(plant: Plant, s: np.ndarray, u: np.ndarray, t: float) -> tuple
     return val, rate
 
 
-def run_oracle(seed: int, variant: str) -> str:
+def run_oracle(seed: int, variant: str, part=None) -> str:
+    """FT+DO with the truth fed forward: "full" (the plant's lumped truth) or, for any other
+    variant, ``part(plant, s, u, t)`` -> (value, rate) of rows 0-5 (default: the external part)."""
+    part = part or external_part
     cfg = base_cfg().with_seed(seed)
     c = Components(cfg, "ft_do")
     dt = cfg.control_period
@@ -112,7 +115,7 @@ def run_oracle(seed: int, variant: str) -> str:
             tr = c.plant.truth()
             est = DisturbanceEstimateValue(tr["force"], tr["force_rate"], tr["force_accel"], tr["moment"], zero, zero)
         else:
-            val, rate = external_part(c.plant, c.plant.s, c.plant.last_u, t)
+            val, rate = part(c.plant, c.plant.s, c.plant.last_u, t)
             acc = np.zeros(6) if prev_rate is None else (rate - prev_rate) / dt
             prev_rate = rate
             est = DisturbanceEstimateValue(val[0:3], rate[0:3], acc[0:3], val[3:6], zero, zero)

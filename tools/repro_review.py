@@ -43,12 +43,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import repro_explanations as rx  # noqa: E402
 import repro_linearise as rl  # noqa: E402
 
-from heli_ft_control.control.observer import DisturbanceEstimateValue  # noqa: E402
 from heli_ft_control.control.reference import ReferenceSample  # noqa: E402
 from heli_ft_control.records import VehicleState  # noqa: E402
 from heli_ft_control.sim import closed_loop  # noqa: E402
 from heli_ft_control.sim.closed_loop import Components  # noqa: E402
-from heli_sim.errors import Diverged  # noqa: E402
 from heli_sim.wind import held_noise  # noqa: E402
 
 COLUMNS = {"omega": slice(6, 9), "attitude": slice(3, 6), "v_wind": slice(0, 3)}
@@ -111,27 +109,8 @@ def part(plant, s: np.ndarray, u: np.ndarray, t: float, which: str) -> tuple[np.
 
 
 def run_part(seed: int, which: str) -> str:
-    cfg = rx.base_cfg().with_seed(seed)
-    c = Components(cfg, "ft_do")
-    dt = cfg.control_period
-    zero = np.zeros(3)
-    prev = None
-    for k in range(cfg.steps):
-        t = k * dt
-        st = VehicleState.from_array(c.plant.s)
-        if which == "full":
-            tr = c.plant.truth()
-            est = DisturbanceEstimateValue(tr["force"], tr["force_rate"], tr["force_accel"], tr["moment"], zero, zero)
-        else:
-            val, rate = part(c.plant, c.plant.s, c.plant.last_u, t, which)
-            acc = np.zeros(6) if prev is None else (rate - prev) / dt
-            prev = rate
-            est = DisturbanceEstimateValue(val[0:3], rate[0:3], acc[0:3], val[3:6], zero, zero)
-        try:
-            c.plant.step(c.controller.compute(t, st, c.reference.sample(t), est), dt)
-        except Diverged as exc:
-            return f"diverged at t = {exc.time:.3f} s"
-    return "ok"
+    """The oracle of tools/repro_explanations.py with one part (or "full") fed forward."""
+    return rx.run_oracle(seed, which, part=lambda plant, s, u, t: part(plant, s, u, t, which))
 
 
 def oracle_parts(seeds: list[int]) -> dict[str, dict[int, str]]:

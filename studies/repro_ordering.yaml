@@ -2,7 +2,7 @@
 # re-measured. Four laws (BS+DO is BS with the same HOSMDO feed-forward as FT+DO) on 200
 # held-out seeds, at today's configuration, with neither uncertainty nor wind, and with BS's
 # first gain raised from the paper's k_1 = 2 to 3 (k_1 only: FT's beta is a separate parameter).
-# The time-window split of FT/BS is `python tools/repro_explanations.py windows`.
+# The time-window split of FT/BS is `python tools/repro_review.py windows`.
 #   study studies/repro_ordering.yaml --jobs 1 --out studies/out/repro_ordering
 name: repro_ordering
 base: ../config/scenario.yaml

@@ -78,7 +78,7 @@ docs: $(BUILD_STAMP)
 # scratch into $(REPRO_OUT)) and the scripts of tools/ (figures into docs/img/).
 REPRO_OUT ?= studies/out
 REPRO_JOBS ?= 1
-REPRO_STUDIES := repro_gains repro_L_sweep repro_sens_lag repro_sens_wind repro_sens_unc repro_sens_lag_unc repro_tau_boundary repro_tau_clip repro_ordering
+REPRO_STUDIES := repro_gains repro_L_sweep repro_sens_lag repro_sens_wind repro_sens_unc repro_sens_lag_unc repro_tau_boundary repro_tau_clip repro_ordering repro_sens_more
 reproduce: $(BUILD_STAMP)
 	$(WS) for s in $(REPRO_STUDIES); do rm -rf $(REPRO_OUT)/$$s; \
 		study studies/$$s.yaml --jobs $(REPRO_JOBS) --out $(REPRO_OUT)/$$s --progress never; done
